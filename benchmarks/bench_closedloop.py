@@ -33,7 +33,9 @@ def bare_loop(plant: MappedPlant, speed_mps: float, commands: list[tuple], T: fl
 
 
 def measure(fmu: str, args: argparse.Namespace) -> None:
-    scenario = build_scenario(plant=fmu, maneuver="dlc", speed=args.speed, np=args.np, nc=args.nc)
+    scenario = build_scenario(
+        plant=fmu, maneuver="dlc", speed_kmh=args.speed, np=args.np, nc=args.nc
+    )
     plant = open_plant(scenario.plant, scenario.mapping, interface=scenario.interface)
     try:
         df = run_closed_loop(scenario, plant).timeseries  # warm-up, and the commands to replay

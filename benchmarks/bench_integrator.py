@@ -34,7 +34,7 @@ T = 0.05
 
 def record_inputs(fmu: str) -> tuple[float, np.ndarray]:
     """Start speed (m/s) and the (steering rad, longitudinal) history of a closed-loop DLC."""
-    scenario = build_scenario(maneuver="dlc", speed=36.0, T=T, plant=fmu)
+    scenario = build_scenario(maneuver="dlc", speed_kmh=36.0, T=T, plant=fmu)
     plant = open_plant(scenario.plant, scenario.mapping, interface=scenario.interface)
     try:
         df = run_closed_loop(scenario, plant).timeseries

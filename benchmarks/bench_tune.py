@@ -26,7 +26,7 @@ SPACE = HorizonSpace((5, 60), (1, 30))
 
 
 def timing() -> None:
-    study = study_from_options(base=None, maneuvers=["dlc"], speeds=[36.0])
+    study = study_from_options(base=None, maneuvers=["dlc"], speeds_kmh=[36.0])
     print("| workers | wall time (s) | simulations | evaluations/s | best Np, Nc | fitness |")
     print("|---:|---:|---:|---:|---|---:|")
     for workers in (1, 2):
@@ -44,7 +44,7 @@ def grid_rate(np_range: tuple[int, int] = (10, 29), nc_range: tuple[int, int] = 
 
     from cosim.horizon_commands import run_grid
 
-    study = study_from_options(base=None, maneuvers=["dlc"], speeds=[36.0])
+    study = study_from_options(base=None, maneuvers=["dlc"], speeds_kmh=[36.0])
     space = HorizonSpace(np_range, nc_range)
     rates = {}
     for workers in (1, 2):
@@ -68,7 +68,7 @@ def optimum(store: str, grids: str) -> None:
         for speed in (36, 54):
             best = json.loads((Path(grids) / f"grid_{maneuver}_{speed}kmh" / "best.json")
                               .read_text())  # fmt: skip
-            study = study_from_options(base=None, maneuvers=[maneuver], speeds=[float(speed)])
+            study = study_from_options(base=None, maneuvers=[maneuver], speeds_kmh=[float(speed)])
             with tempfile.TemporaryDirectory() as tmp:
                 r = run_tune(study, SPACE, out_dir=tmp, store_path=store, workers=2,
                              show_progress=False)  # fmt: skip

@@ -34,7 +34,7 @@ def main() -> None:
         for speed in (36.0, 54.0):
             for label, controller, delay in CASES:
                 scenario = build_scenario(
-                    plant=args.plant, maneuver=maneuver, speed=speed, controller=controller,
+                    plant=args.plant, maneuver=maneuver, speed_kmh=speed, controller=controller,
                     steering_delay_steps=delay, plant_parameters={"tau_steer": args.tau_steer},
                 )  # fmt: skip
                 s = run_closed_loop(scenario).summary

@@ -57,7 +57,7 @@ def main() -> None:
             row = [maneuver, f"{speed:g}"]
             for plant, name in zip(plants, names, strict=True):
                 result = run_closed_loop(
-                    build_scenario(maneuver=maneuver, speed=speed, plant=plant)
+                    build_scenario(maneuver=maneuver, speed_kmh=speed, plant=plant)
                 )
                 if args.out:
                     write_run(result, f"{args.out}/{name}/{maneuver}_{speed:g}")

@@ -10,9 +10,9 @@ import numpy as np
 from cosim.closedloop import build_scenario, run_closed_loop
 
 RUNS = {
-    "iso3888_1.csv at 36 km/h": {"path": "iso3888_1", "speed": 36.0},
-    "iso3888_1 built-in at 36 km/h": {"maneuver": "iso3888_1", "speed": 36.0},
-    "iso3888_1.csv at 54 km/h": {"path": "iso3888_1", "speed": 54.0},
+    "iso3888_1.csv at 36 km/h": {"path": "iso3888_1", "speed_kmh": 36.0},
+    "iso3888_1 built-in at 36 km/h": {"maneuver": "iso3888_1", "speed_kmh": 36.0},
+    "iso3888_1.csv at 54 km/h": {"path": "iso3888_1", "speed_kmh": 54.0},
     "circuit.csv, its speed column": {"path": "circuit"},
     "lane_change, 36 -> 54 km/h step at s = 60 m": {
         "maneuver": "lane_change",

@@ -29,8 +29,8 @@ def main(out: Path) -> pd.DataFrame:
     bands = load_schedule(SCHEDULE).bands
     cases = {
         "fixed, paper DLC (Table 3)": ((12, 3), None),
-        f"fixed, tuned at {bands[0].tuned_speed:g} km/h": ((bands[0].np, bands[0].nc), None),
-        f"fixed, tuned at {bands[-1].tuned_speed:g} km/h": ((bands[-1].np, bands[-1].nc), None),
+        f"fixed, tuned at {bands[0].tuned_speed_kmh:g} km/h": ((bands[0].np, bands[0].nc), None),
+        f"fixed, tuned at {bands[-1].tuned_speed_kmh:g} km/h": ((bands[-1].np, bands[-1].nc), None),
         "scheduled by speed": (None, str(SCHEDULE)),
     }
     rows = []

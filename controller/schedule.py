@@ -6,8 +6,8 @@ the commands in flight, the actuator state and the progress over to the new band
 (:meth:`LTVMPC.take_over`), so the first move after a switch is an increment within
 ``ddelta_max`` of the last command: no steering jump.
 
-Band choice (``select``): the band whose ``[speed_min, speed_max)`` holds the speed; the active
-band is kept while the speed stays within ``hysteresis_kmh`` outside its edges, so a speed
+Band choice (``select``): the band whose ``[speed_min_kmh, speed_max_kmh)`` holds the speed; the
+active band is kept while the speed stays within ``hysteresis_kmh`` outside its edges, so a speed
 hovering at an edge does not switch back and forth. A speed in no band (outside closed outer
 bands, or in a gap) uses the nearest band.
 """
@@ -31,23 +31,24 @@ DEFAULT_HYSTERESIS_KMH = 1.0
 
 @dataclass(frozen=True)
 class HorizonBand:
-    """Horizons for speeds in ``[speed_min, speed_max)`` [km/h]; None = open-ended."""
+    """Horizons for speeds in ``[speed_min_kmh, speed_max_kmh)``; None = open-ended. (In a
+    schedule file the keys are ``speed_min``, ``speed_max`` and ``tuned_speed``, in km/h.)"""
 
-    speed_min: float | None
-    speed_max: float | None
+    speed_min_kmh: float | None
+    speed_max_kmh: float | None
     np: int
     nc: int
-    tuned_speed: float | None = None  # the speed [km/h] the horizons were tuned at, if any
+    tuned_speed_kmh: float | None = None  # the speed the horizons were tuned at, if any
 
     def label(self) -> str:
-        lo = "-inf" if self.speed_min is None else f"{self.speed_min:g}"
-        hi = "inf" if self.speed_max is None else f"{self.speed_max:g}"
+        lo = "-inf" if self.speed_min_kmh is None else f"{self.speed_min_kmh:g}"
+        hi = "inf" if self.speed_max_kmh is None else f"{self.speed_max_kmh:g}"
         return f"{lo} to {hi} km/h"
 
     def distance(self, speed_kmh: float) -> float:
         """How far ``speed_kmh`` lies outside the band [km/h] (0 inside)."""
-        lo = -math.inf if self.speed_min is None else self.speed_min
-        hi = math.inf if self.speed_max is None else self.speed_max
+        lo = -math.inf if self.speed_min_kmh is None else self.speed_min_kmh
+        hi = math.inf if self.speed_max_kmh is None else self.speed_max_kmh
         return max(lo - speed_kmh, speed_kmh - hi, 0.0)
 
 
@@ -73,12 +74,12 @@ class HorizonSchedule:
             _check_band(i, band, len(self.bands))
         for i in range(1, len(self.bands)):
             prev, band = self.bands[i - 1], self.bands[i]
-            if prev.speed_min is not None and band.speed_min < prev.speed_min:
+            if prev.speed_min_kmh is not None and band.speed_min_kmh < prev.speed_min_kmh:
                 raise ValueError(
                     f"band[{i}] ({band.label()}) starts below band[{i - 1}] ({prev.label()}): "
                     "bands must be sorted by speed"
                 )
-            if band.speed_min < prev.speed_max:
+            if band.speed_min_kmh < prev.speed_max_kmh:
                 raise ValueError(
                     f"band[{i}] ({band.label()}) overlaps band[{i - 1}] ({prev.label()})"
                 )
@@ -99,7 +100,7 @@ class HorizonSchedule:
             raise ValueError(f"tuned speeds must differ, got {sorted(v)}")
         edges = [None, *((a + b) / 2 for a, b in zip(v, v[1:], strict=False)), None]
         bands = tuple(
-            HorizonBand(edges[j], edges[j + 1], *map(int, horizons[i]), tuned_speed=v[j])
+            HorizonBand(edges[j], edges[j + 1], *map(int, horizons[i]), tuned_speed_kmh=v[j])
             for j, i in enumerate(order)
         )
         return cls(bands, hysteresis_kmh)
@@ -108,7 +109,7 @@ class HorizonSchedule:
         """Index of the band holding ``speed_kmh``, None if no band does."""
         for i, band in enumerate(self.bands):
             if band.distance(speed_kmh) == 0.0 and (
-                band.speed_max is None or speed_kmh < band.speed_max
+                band.speed_max_kmh is None or speed_kmh < band.speed_max_kmh
             ):
                 return i
         return None
@@ -132,8 +133,8 @@ def _check_band(i: int, band: HorizonBand, n: int) -> None:
                              f"got {value!r}")  # fmt: skip
     if band.nc > band.np:
         raise ValueError(f"band[{i}] ({band.label()}): nc = {band.nc} > np = {band.np}")
-    for name in ("speed_min", "speed_max"):
-        value = getattr(band, name)
+    for name in ("speed_min", "speed_max"):  # the file's keys; the fields end in _kmh
+        value = getattr(band, f"{name}_kmh")
         if value is None:
             outer = i == 0 if name == "speed_min" else i == n - 1
             if not outer:
@@ -145,8 +146,8 @@ def _check_band(i: int, band: HorizonBand, n: int) -> None:
             or not math.isfinite(value)
         ):
             raise ValueError(f"band[{i}]: {name} must be a finite number (km/h), got {value!r}")
-    if band.speed_min is not None and band.speed_max is not None:
-        if band.speed_max <= band.speed_min:
+    if band.speed_min_kmh is not None and band.speed_max_kmh is not None:
+        if band.speed_max_kmh <= band.speed_min_kmh:
             raise ValueError(f"band[{i}] ({band.label()}): speed_max must exceed speed_min")
 
 

@@ -41,31 +41,31 @@ def bicycle_plant_rhs(t: float, x: np.ndarray, delta: float, p: VehicleParams) -
 def simulate_bicycle(
     mpc: LTVMPC,
     path: ReferencePath,
-    speed: float,
+    speed_mps: float,
     duration: float,
     *,
     x0: np.ndarray | None = None,
     plant: VehicleParams | None = None,
 ) -> pd.DataFrame:
-    """Run the MPC against the nonlinear bicycle plant at constant ``speed`` [m/s].
+    """Run the MPC against the nonlinear bicycle plant at constant ``speed_mps`` [m/s].
 
     The plant's slip angles use ``atan`` (the prediction model uses their small-angle form),
     so plant and model differ slightly even with equal parameters. Starts at ``x0`` (default:
     on the path start point, aligned with it). Returns one row per control step with time,
     state, steering, errors w.r.t. the path (projection of the CG) and solver information.
     """
-    if not (math.isfinite(speed) and speed > 0):
-        raise ValueError(f"speed must be finite and > 0, got {speed}")
+    if not (math.isfinite(speed_mps) and speed_mps > 0):
+        raise ValueError(f"speed_mps must be finite and > 0 (m/s), got {speed_mps}")
     if not (math.isfinite(duration) and duration > 0):
         raise ValueError(f"duration must be finite and > 0, got {duration}")
     p = plant or mpc.config.vehicle
     T = mpc.config.T
     if x0 is None:
         X0, Y0, phi0, _ = path.sample(0.0)
-        x = np.array([0.0, speed, float(phi0), 0.0, float(Y0), float(X0)])
+        x = np.array([0.0, speed_mps, float(phi0), 0.0, float(Y0), float(X0)])
     else:
         x = np.array(x0, dtype=float)
-        x[1] = speed
+        x[1] = speed_mps
     mpc.reset()
     s = None
     rows = []

@@ -79,7 +79,7 @@ def _run(args: argparse.Namespace) -> int:
     )
 
     overrides = {
-        **_overrides(args), "maneuver": args.maneuver, "speed": args.speed, "np": args.np,
+        **_overrides(args), "maneuver": args.maneuver, "speed_kmh": args.speed, "np": args.np,
         "nc": args.nc, "path": args.path, "controller": _controller_flags(args),
         "steering_delay_steps": args.steering_delay_steps, "horizons": args.horizons,
     }  # fmt: skip
@@ -175,7 +175,7 @@ def _robustness(args: argparse.Namespace) -> int:
     else:
         base = build_scenario(**overrides)
     table = run_robustness(
-        base, perturbations, args.out, maneuvers=args.maneuver, speeds=args.speed, report=print
+        base, perturbations, args.out, maneuvers=args.maneuver, speeds_kmh=args.speed, report=print
     )
     failed = int((~table["completed"]).sum())
     print(
@@ -310,14 +310,14 @@ def _study(args: argparse.Namespace):
 
     base, overrides = _study_base(args)
     maneuvers = args.maneuver or [base["maneuver"] if base else "dlc"]
-    speeds = args.speed or [base["speed"] if base else 36.0]
+    speeds = args.speed or [base["speed_kmh"] if base else 36.0]
     perturbations = None
     if getattr(args, "perturbations", None):
         from cosim.perturbations import load_perturbations
 
         perturbations = load_perturbations(args.perturbations)
     return study_from_options(
-        base=base, maneuvers=maneuvers, speeds=speeds, mode=args.combine, w_lat=args.w_lat,
+        base=base, maneuvers=maneuvers, speeds_kmh=speeds, mode=args.combine, w_lat=args.w_lat,
         w_yaw=args.w_yaw, perturbations=perturbations, k=args.k, **overrides,
     )  # fmt: skip
 
@@ -353,9 +353,9 @@ def _tune_schedule(args: argparse.Namespace, space) -> int:
     if target.is_dir() or not target.parent.is_dir():
         raise CosimError(f"--schedule {target}: expected a file in an existing folder")
     base, overrides = _study_base(args)
-    speeds = args.speed or [base["speed"] if base else 36.0]
+    speeds = args.speed or [base["speed_kmh"] if base else 36.0]
     schedule, results = run_schedule_tune(
-        base, maneuvers=args.maneuver or [base["maneuver"] if base else "dlc"], speeds=speeds,
+        base, maneuvers=args.maneuver or [base["maneuver"] if base else "dlc"], speeds_kmh=speeds,
         schedule_path=args.schedule, out_dir=args.out, space=space, w_lat=args.w_lat,
         w_yaw=args.w_yaw, mode=args.combine, optimizer=args.optimizer, pop_size=args.pop,
         max_iter=args.iters,
@@ -363,7 +363,7 @@ def _tune_schedule(args: argparse.Namespace, space) -> int:
         scheduler=args.scheduler, show_progress=not args.no_progress, **overrides,
     )  # fmt: skip
     for band, result in zip(schedule.bands, results, strict=True):
-        print(f"{band.label()}: Np = {band.np}, Nc = {band.nc} (tuned at {band.tuned_speed:g} "
+        print(f"{band.label()}: Np = {band.np}, Nc = {band.nc} (tuned at {band.tuned_speed_kmh:g} "
               f"km/h, fitness {result.best_fitness:.6g}, {result.simulations} simulations, "
               f"{result.store_hits} store hits)")  # fmt: skip
     print(f"wrote {args.schedule} and the tuning results in {args.out}")
@@ -409,7 +409,7 @@ def _compare(args: argparse.Namespace) -> int:
 
     base, overrides = _study_base(args)
     df = run_compare(
-        base, out_dir=args.out, speeds=args.speed or (36.0, 54.0), space=space,
+        base, out_dir=args.out, speeds_kmh=args.speed or (36.0, 54.0), space=space,
         optimizer=args.optimizer, pop_size=args.pop, max_iter=args.iters, seed=args.seed,
         store_path=_store(args), workers=_workers(args), scheduler=args.scheduler,
         show_progress=not args.no_progress, w_lat=args.w_lat,

@@ -140,7 +140,7 @@ def study_from_options(
     *,
     base: dict[str, Any] | None,
     maneuvers: Sequence[str],
-    speeds: Sequence[float],
+    speeds_kmh: Sequence[float],
     mode: str = "sum",
     w_lat: float = 1.0,
     w_yaw: float = 1.0,
@@ -151,8 +151,8 @@ def study_from_options(
     """One scenario per (manoeuvre, speed) pair, all sharing ``base`` and ``overrides``;
     with ``perturbations``, each of them under every perturbation of the set."""
     scenarios = tuple(
-        build_scenario(base, maneuver=m, speed=v, **overrides)
-        for m, v in itertools.product(maneuvers, speeds)
+        build_scenario(base, maneuver=m, speed_kmh=v, **overrides)
+        for m, v in itertools.product(maneuvers, speeds_kmh)
     )
     if perturbations is not None:
         scenarios = perturbed_scenarios(scenarios, perturbations)
@@ -366,7 +366,7 @@ def run_compare(
     base: dict[str, Any] | None,
     *,
     out_dir: str | Path,
-    speeds: Sequence[float] = (36.0, 54.0),
+    speeds_kmh: Sequence[float] = (36.0, 54.0),
     space: HorizonSpace,
     optimizer: str = "issa",
     pop_size: int = 30,
@@ -381,8 +381,8 @@ def run_compare(
     """MPC with the paper's horizons, the NN-MPC horizons, and ISSA-tuned horizons."""
     out = Path(out_dir)
     rows = []
-    for maneuver, speed in itertools.product(PAPER_HORIZONS, speeds):
-        study = study_from_options(base=base, maneuvers=[maneuver], speeds=[speed], **overrides)
+    for maneuver, speed in itertools.product(PAPER_HORIZONS, speeds_kmh):
+        study = study_from_options(base=base, maneuvers=[maneuver], speeds_kmh=[speed], **overrides)
         scenario = study.scenarios[0]
         create_output_dir(out)
         print(f"tuning Np, Nc for {study.label} with {optimizer} (stored points are free)")
@@ -498,7 +498,7 @@ def run_schedule_tune(
     base: dict[str, Any] | None,
     *,
     maneuvers: Sequence[str],
-    speeds: Sequence[float],
+    speeds_kmh: Sequence[float],
     schedule_path: str | Path,
     out_dir: str | Path,
     space: HorizonSpace,
@@ -518,14 +518,19 @@ def run_schedule_tune(
                 "scheduler", "show_progress"}  # fmt: skip
     options = {k: v for k, v in tune_options.items() if k in run_keys}
     overrides = {k: v for k, v in tune_options.items() if k not in run_keys}
-    speeds = sorted(speeds)
+    speeds = sorted(speeds_kmh)
     if len(set(speeds)) != len(speeds):
         raise ScenarioError(f"--speed values must differ for a schedule, got {list(speeds)}")
     out = create_output_dir(out_dir)
     results = []
     for speed in speeds:
         study = study_from_options(
-            base=base, maneuvers=maneuvers, speeds=[speed], w_lat=w_lat, w_yaw=w_yaw, **overrides
+            base=base,
+            maneuvers=maneuvers,
+            speeds_kmh=[speed],
+            w_lat=w_lat,
+            w_yaw=w_yaw,
+            **overrides,
         )
         print(f"tuning Np, Nc for {study.label} (stored points are free)")
         results.append(run_tune(study, space, out_dir=out / f"speed_{speed:g}kmh", **options))

@@ -80,7 +80,7 @@ def fitness_bound(
 
 def scenario_label(scenario: Scenario) -> str:
     """``dlc@36kmh``, with the plant parameters it sets, e.g. ``dlc@36kmh[mu=0.5]``."""
-    label = f"{scenario.maneuver}@{scenario.speed:g}kmh"
+    label = f"{scenario.maneuver}@{scenario.speed_kmh:g}kmh"
     if scenario.plant_parameters:
         label += (
             "["

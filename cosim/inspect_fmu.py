@@ -12,7 +12,7 @@ from pathlib import Path
 from cosim.errors import FMUError, MappingError
 from cosim.plant import OUTPUTS, Mapping, load_mapping, open_fmu
 from cosim.plant.checks import (
-    INSPECT_SPEED,
+    INSPECT_SPEED_MPS,
     is_settable,
     plant_problems,
     trial_start_problems,
@@ -126,9 +126,9 @@ def _settable(md) -> list[str]:
 
 
 def _coverage(fmu: FMUFile, mapping: Mapping, interface: str, source: str) -> list[str]:
-    problems = plant_problems(fmu, mapping, interface, speed=INSPECT_SPEED)
+    problems = plant_problems(fmu, mapping, interface, speed_mps=INSPECT_SPEED_MPS)
     if not problems:
-        problems = trial_start_problems(fmu, mapping, interface, INSPECT_SPEED)
+        problems = trial_start_problems(fmu, mapping, interface, INSPECT_SPEED_MPS)
     names = {v.name for v in fmu.model_description.modelVariables}
     refused = {p.subject for p in problems} | {
         n for n in mapping.plant_variables() if n not in names
@@ -157,7 +157,7 @@ def _coverage(fmu: FMUFile, mapping: Mapping, interface: str, source: str) -> li
     lines += _table(rows, ["signal", "plant variable", "status"])
     lines += [f"  NO: {p.message}" for p in problems]
     if problems:
-        note = f"initial speed v = {INSPECT_SPEED:g} m/s"
+        note = f"initial speed v = {INSPECT_SPEED_MPS:g} m/s"
         lines.append(f"covers the controller: NO ({len(problems)} problem(s) above; {note})")
     else:
         lines.append("covers the controller: yes")

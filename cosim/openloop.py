@@ -21,7 +21,7 @@ def simulate_open_loop(
     *,
     step: float = 0.01,
     duration: float | None = None,
-    speed: float = 10.0,
+    speed_mps: float = 10.0,
     mapping: str | Path | Mapping | None = None,
     interface: str = "auto",
     parameters: MappingType[str, float] | None = None,
@@ -32,7 +32,7 @@ def simulate_open_loop(
 
     ``inputs`` has a ``time`` column (s, increasing) and a ``steering`` column (rad), and
     optionally ``longitudinal`` (in the unit of the mapping's longitudinal kind; if absent, 0 for
-    torque or acceleration and the initial ``speed`` for a speed command). The run lasts
+    torque or acceleration and the initial ``speed_mps`` (m/s) for a speed command). The run lasts
     ``duration`` seconds, by default up to the last input time. The result has ``time``, the
     canonical outputs and any ``extra_outputs`` (plant variable names, raw values).
     """
@@ -57,10 +57,10 @@ def simulate_open_loop(
         mapped = MappedPlant(fmu, mapping)
         extra_refs = fmu.references(extra_outputs)
         # without a longitudinal column: no torque/acceleration, or hold the initial speed
-        default_lon = speed if mapping.longitudinal_kind == "speed" else 0.0
+        default_lon = speed_mps if mapping.longitudinal_kind == "speed" else 0.0
         n = int(round(duration / step))
         rows = np.empty((n + 1, 1 + len(OUTPUTS) + len(extra_refs)))
-        rows[0, 1 : 1 + len(OUTPUTS)] = mapped.start(speed, parameters, start_values)
+        rows[0, 1 : 1 + len(OUTPUTS)] = mapped.start(speed_mps, parameters, start_values)
         rows[0, 1 + len(OUTPUTS) :] = fmu.get(extra_refs)
         rows[:, 0] = np.arange(n + 1) * step
         for k in range(n):

@@ -19,8 +19,9 @@ that a study which tunes a controller over the same set reuses it unchanged. A f
 
 Keys of a perturbation (all optional, combinable): ``mu`` (> 0), ``tau_steer`` (s, >= 0),
 ``mass_scale`` (> 0), ``cornering_scale`` (> 0, on every parameter of
-``cornering_stiffness``), ``speed`` (km/h, > 0, replaces the scenario's). Scales multiply the
-nominal value: the scenario's ``plant_parameters`` or else the FMU's start value.
+``cornering_stiffness``), ``speed`` (km/h, > 0, replaces the scenario's) or ``speed_scale``
+(> 0, a factor on the scenario's speed; one set then serves every speed of a study). Scales
+multiply the nominal value: the scenario's ``plant_parameters`` or else the FMU's start value.
 """
 
 from __future__ import annotations
@@ -54,6 +55,7 @@ KEYS: dict[str, tuple[str | None, str, float, bool]] = {
     "mass_scale": ("mass", "scale", 0.0, False),
     "cornering_scale": ("cornering_stiffness", "scale", 0.0, False),
     "speed": (None, "speed", 0.0, False),
+    "speed_scale": (None, "speed", 0.0, False),
 }
 DEFAULT_PARAMETERS: dict[str, tuple[str, ...]] = {
     "mu": ("mu",),
@@ -91,8 +93,9 @@ class Perturbation:
     ) -> Scenario:
         """The scenario with this perturbation's plant parameters (and speed)."""
         plant = {**scenario.plant_parameters, **self.plant_values(nominal, parameters)}
-        speed = self.values.get("speed", scenario.speed)
-        return replace(scenario, plant_parameters=plant, speed=speed)
+        scale = self.values.get("speed_scale", 1.0)
+        speed_kmh = self.values.get("speed", scenario.speed_kmh * scale)
+        return replace(scenario, plant_parameters=plant, speed_kmh=speed_kmh)
 
 
 @dataclass(frozen=True)
@@ -153,6 +156,11 @@ def _perturbation(entry: Any, index: int, source: str) -> Perturbation:
         for key in KEYS
         if key in entry
     }
+    if "speed" in values and "speed_scale" in values:
+        raise ScenarioError(
+            f"{where} ({name!r}): speed = {entry['speed']!r} and speed_scale = "
+            f"{entry['speed_scale']!r} exclude each other; expected one of them"
+        )
     return Perturbation(name, values)
 
 

@@ -34,16 +34,16 @@ def run_robustness(
     out_dir: str | Path,
     *,
     maneuvers: Sequence[str] | None = None,
-    speeds: Sequence[float] | None = None,
+    speeds_kmh: Sequence[float] | None = None,
     report: Callable[[str], None] | None = None,
 ) -> pd.DataFrame:
-    """Run ``base`` (for each of ``maneuvers`` x ``speeds``, km/h; default its own) under every
+    """Run ``base`` (for each of ``maneuvers`` x ``speeds_kmh``; default its own) under every
     perturbation; write the table and plot to ``out_dir`` and return the table. On Ctrl-C the
     runs finished so far are written before the interruption propagates."""
     studies = [
-        replace(base, maneuver=m, speed=float(v))
+        replace(base, maneuver=m, speed_kmh=float(v))
         for m in (maneuvers or [base.maneuver])
-        for v in (speeds or [base.speed])
+        for v in (speeds_kmh or [base.speed_kmh])
     ]
     plant = open_plant(base.plant, base.mapping, interface=base.interface)
     rows: list[dict] = []
@@ -73,7 +73,7 @@ def _row(name: str, scenario: Scenario, changed: dict[str, float], summary: dict
     return {
         "perturbation": name,
         "maneuver": scenario.maneuver,
-        "speed_kmh": scenario.speed,
+        "speed_kmh": scenario.speed_kmh,
         "plant_parameters": ", ".join(f"{k}={v:.6g}" for k, v in changed.items()) or "-",
         "completed": bool(summary["completed"]),
         "reason": summary["reason"],

@@ -25,6 +25,8 @@ from cosim.errors import ScenarioError
 from cosim.toml_file import read_toml_file
 
 BAND_KEYS = {"speed_min", "speed_max", "np", "nc", "tuned_speed"}
+FIELDS = {"speed_min": "speed_min_kmh", "speed_max": "speed_max_kmh",
+          "tuned_speed": "tuned_speed_kmh"}  # fmt: skip  # file key -> HorizonBand field
 
 
 def load_schedule(file: str | Path) -> HorizonSchedule:
@@ -47,7 +49,7 @@ def load_schedule(file: str | Path) -> HorizonSchedule:
         for key in ("np", "nc"):
             if key not in table:
                 raise ScenarioError(f"{path}: band[{i}] needs {key}")
-        bands.append(HorizonBand(**{k: table.get(k) for k in BAND_KEYS}))
+        bands.append(HorizonBand(**{FIELDS.get(k, k): table.get(k) for k in BAND_KEYS}))
     try:
         return HorizonSchedule(tuple(bands), data.get("hysteresis_kmh", DEFAULT_HYSTERESIS_KMH))
     except ValueError as exc:
@@ -61,8 +63,8 @@ def schedule_toml(schedule: HorizonSchedule, header: str = "") -> str:
     for band in schedule.bands:
         lines += ["", "[[band]]"]
         values: dict[str, Any] = {
-            "speed_min": band.speed_min, "speed_max": band.speed_max, "np": band.np,
-            "nc": band.nc, "tuned_speed": band.tuned_speed,
+            "speed_min": band.speed_min_kmh, "speed_max": band.speed_max_kmh, "np": band.np,
+            "nc": band.nc, "tuned_speed": band.tuned_speed_kmh,
         }  # fmt: skip
         for key, value in values.items():
             if value is not None:

@@ -56,7 +56,7 @@ def drive(
     interface: str = "auto",
     mapping=None,
 ) -> pd.DataFrame:
-    """Run the plant with a steering law; hold ``speed`` with a PI torque loop unless
+    """Run the plant with a steering law; hold ``speed`` (m/s) with a PI torque loop unless
     ``torque`` (a law of time) is given. Returns canonical outputs and ``extra`` variables."""
     mapping = load_mapping(mapping) if not hasattr(mapping, "inputs") else mapping
     with FMUPlant(str(fmu_path), interface=interface) as plant:

@@ -21,7 +21,7 @@ DATA = ROOT / "tests" / "data"
 
 def test_dlc_36_kmh_textbook_defaults_tracks_closely():
     # Measured on this plant: max |lateral error| 0.0345 m, RMS 0.012 m (Np 20, Nc 5).
-    result = run_closed_loop(build_scenario(maneuver="dlc", speed=36.0))
+    result = run_closed_loop(build_scenario(maneuver="dlc", speed_kmh=36.0))
     s = result.summary
     assert s["completed"] and s["reason"] == "reached the end of the path"
     assert s["np"] == 20 and s["nc"] == 5 and s["qp_failures"] == 0
@@ -36,14 +36,14 @@ def test_dlc_36_kmh_textbook_defaults_tracks_closely():
 def test_dlc_54_kmh_completes():
     # Measured: max |lateral error| 0.079 m on the planar plant, whose tyres and lack of lag
     # match the controller's model; the default plant is checked in test_plant_closedloop.py.
-    scenario = build_scenario(maneuver="dlc", speed=54.0, plant=str(PLANAR_FMU))
+    scenario = build_scenario(maneuver="dlc", speed_kmh=54.0, plant=str(PLANAR_FMU))
     s = run_closed_loop(scenario).summary
     assert s["completed"] and s["max_abs_lateral_error_m"] < 0.15
 
 
 def test_paper_steering_bound_at_54_kmh_saturates_without_crashing():
     # The 54 km/h double lane change needs about 4 deg of steering; 2.5 deg cannot track it.
-    s = run_closed_loop(build_scenario(maneuver="dlc", speed=54.0, paper_bounds=True)).summary
+    s = run_closed_loop(build_scenario(maneuver="dlc", speed_kmh=54.0, paper_bounds=True)).summary
     assert s["completed"]
     assert s["steering_bound_rad"] == pytest.approx(math.radians(2.5))
     assert s["max_abs_steering_rad"] <= math.radians(2.5) + 1e-9
@@ -55,7 +55,7 @@ def test_paper_steering_bound_at_54_kmh_saturates_without_crashing():
 @pytest.mark.parametrize("speed", [36.0, 54.0])
 def test_every_maneuver_completes_at_both_speeds(maneuver, speed):
     # Bounds measured on the planar plant; the default plant: test_plant_closedloop.py.
-    scenario = build_scenario(maneuver=maneuver, speed=speed, plant=str(PLANAR_FMU))
+    scenario = build_scenario(maneuver=maneuver, speed_kmh=speed, plant=str(PLANAR_FMU))
     s = run_closed_loop(scenario).summary
     assert s["completed"], s["reason"]
     assert s["qp_failures"] == 0
@@ -64,14 +64,14 @@ def test_every_maneuver_completes_at_both_speeds(maneuver, speed):
 
 
 def test_circle_steady_state_lateral_acceleration_is_v2_over_r():
-    result = run_closed_loop(build_scenario(maneuver="circle", speed=36.0))
+    result = run_closed_loop(build_scenario(maneuver="circle", speed_kmh=36.0))
     late = result.timeseries.iloc[-60:]
     assert late.ay.mean() == pytest.approx(10.0**2 / 30.0, rel=0.03)
     assert late.lateral_error.abs().max() < 0.05
 
 
 def test_diverging_run_stops_early_and_keeps_its_data(tmp_path):
-    result = run_closed_loop(build_scenario(maneuver="dlc", speed=36.0, np=5, nc=1))
+    result = run_closed_loop(build_scenario(maneuver="dlc", speed_kmh=36.0, np=5, nc=1))
     s = result.summary
     assert not s["completed"] and s["reason"].startswith("diverged")
     assert s["simulated_time_s"] < 15.0
@@ -93,14 +93,14 @@ def test_interrupted_run_returns_what_it_computed(monkeypatch):
 
     monkeypatch.setattr(MappedPlant, "step", step)
     with pytest.raises(RunInterrupted) as stop:
-        run_closed_loop(build_scenario(maneuver="dlc", speed=36.0))
+        run_closed_loop(build_scenario(maneuver="dlc", speed_kmh=36.0))
     result = stop.value.result
     assert result.summary["reason"] == "interrupted" and not result.summary["completed"]
     assert len(result.timeseries) == 40
 
 
 def test_timeseries_and_summary_contents(tmp_path):
-    result = run_closed_loop(build_scenario(maneuver="lane_change", speed=36.0, np=12, nc=5))
+    result = run_closed_loop(build_scenario(maneuver="lane_change", speed_kmh=36.0, np=12, nc=5))
     write_run(result, tmp_path)
     df = pd.read_csv(tmp_path / "timeseries.csv")
     for column in (
@@ -156,7 +156,7 @@ def test_third_party_plant_closed_loop_through_mapping(third_party_fmu):
         plant=str(third_party_fmu),
         mapping=str(DATA / "third_party.mapping.toml"),
         maneuver="lane_change",
-        speed=36.0,
+        speed_kmh=36.0,
     )
     s = run_closed_loop(scenario).summary
     assert s["completed"] and s["max_abs_lateral_error_m"] < 0.3
@@ -169,7 +169,7 @@ def test_scenario_file_and_flag_overrides(tmp_path):
         "[plant_parameters]\nmu = 0.9\n"
     )
     scenario = load_scenario(path, np=10)
-    assert scenario.maneuver == "lane_change" and scenario.speed == 54
+    assert scenario.maneuver == "lane_change" and scenario.speed_kmh == 54
     assert scenario.mpc_config().np == 10 and scenario.mpc_config().nc == 4
     assert scenario.plant_parameters == {"mu": 0.9}
 
@@ -180,8 +180,8 @@ def test_scenario_file_and_flag_overrides(tmp_path):
         ({"np": 3, "nc": 5}, "nc must be <= np, got nc=5 > np=3"),
         ({"np": 0, "nc": 1}, "np must be >= 1, got 0"),
         ({"maneuver": "slalom"}, "unknown maneuver 'slalom'"),
-        ({"speed": 0.0}, "speed (km/h) must be a finite number > 0, got 0.0"),
-        ({"speed": -10.0}, "speed (km/h) must be a finite number > 0"),
+        ({"speed_kmh": 0.0}, "speed (km/h) must be a finite number > 0, got 0.0"),
+        ({"speed_kmh": -10.0}, "speed (km/h) must be a finite number > 0"),
     ],
 )
 def test_bad_settings_give_clear_errors(overrides, message):
@@ -256,7 +256,7 @@ def test_cli_run_writes_outputs_and_reports_errors(tmp_path):
 
 def test_spin_out_ends_as_diverged_not_as_an_exception():
     s = run_closed_loop(
-        build_scenario(maneuver="dlc", speed=72.0, plant_parameters={"mu": 0.4})
+        build_scenario(maneuver="dlc", speed_kmh=72.0, plant_parameters={"mu": 0.4})
     ).summary
     assert not s["completed"]
     assert s["reason"].startswith("diverged")
@@ -273,7 +273,7 @@ def test_non_finite_plant_output_keeps_the_good_rows(monkeypatch):
         return y * float("nan") if calls["n"] > 100 else y
 
     monkeypatch.setattr(MappedPlant, "read", read)
-    result = run_closed_loop(build_scenario(maneuver="dlc", speed=36.0))
+    result = run_closed_loop(build_scenario(maneuver="dlc", speed_kmh=36.0))
     s = result.summary
     assert not s["completed"] and "not finite" in s["reason"]
     assert len(result.timeseries) == 100
@@ -299,7 +299,7 @@ def test_outputs_name_units_the_failure_and_the_steering_bound(tmp_path):
     from cosim.closedloop.plots import _draw, _frames, run_title
 
     result = run_closed_loop(
-        build_scenario(maneuver="dlc", speed=36.0, np=5, nc=1, paper_bounds=True)
+        build_scenario(maneuver="dlc", speed_kmh=36.0, np=5, nc=1, paper_bounds=True)
     )
     assert not result.summary["completed"]
     assert run_title(result.summary).endswith("- NOT completed (diverged)")

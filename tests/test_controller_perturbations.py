@@ -29,13 +29,32 @@ def test_values_and_scales_apply_to_the_named_plant_parameters():
                               "mass_scale": 1.1, "speed": 54}],
         }
     )  # fmt: skip
-    base = build_scenario(speed=36.0, plant_parameters={"M": 1000.0})
+    base = build_scenario(speed_kmh=36.0, plant_parameters={"M": 1000.0})
     [(p, scenario)] = pset.scenarios(base, {"mu": 1.0, "Cf": 80.0, "Cr": 60.0, "M": 1500.0})
-    assert scenario.speed == 54.0
+    assert scenario.speed_kmh == 54.0
     # the scenario's own value is the nominal one, before the FMU's start value
     assert scenario.plant_parameters == pytest.approx(
         {"mu": 0.6, "Cf": 40.0, "Cr": 30.0, "M": 1100.0}
     )
+
+
+def test_speed_scale_is_a_factor_on_each_scenarios_speed():
+    pset = perturbations_from_dict({"perturbation": [{"name": "fast", "speed_scale": 1.25}]})
+    for kmh in (36.0, 54.0):
+        [(_, scenario)] = pset.scenarios(build_scenario(speed_kmh=kmh), {})
+        assert scenario.speed_kmh == pytest.approx(1.25 * kmh)
+        assert scenario.speed_mps == pytest.approx(1.25 * kmh / 3.6)
+
+
+@pytest.mark.parametrize("bad", [0.0, -1.0, float("nan"), float("inf"), True, "1.1"])
+def test_bad_speed_scale_is_refused(bad):
+    with pytest.raises(ScenarioError, match=r"speed_scale must be a finite number > 0, got"):
+        perturbations_from_dict({"perturbation": [{"name": "a", "speed_scale": bad}]})
+
+
+def test_speed_and_speed_scale_exclude_each_other():
+    with pytest.raises(ScenarioError, match=r"speed = 54 and speed_scale = 1.1 exclude each"):
+        perturbations_from_dict({"perturbation": [{"name": "a", "speed": 54, "speed_scale": 1.1}]})
 
 
 @pytest.mark.parametrize(
@@ -96,7 +115,7 @@ def test_robustness_runs_table_and_plot(tmp_path, capsys):
 
 def test_robustness_marks_failed_runs(tmp_path):
     pset = perturbations_from_dict({"perturbation": [{"name": "ice", "mu": 0.1}]})
-    base = build_scenario(maneuver="dlc", speed=54.0, max_lateral_error=0.5)
+    base = build_scenario(maneuver="dlc", speed_kmh=54.0, max_lateral_error=0.5)
     table = run_robustness(base, pset, tmp_path)
     assert not table.completed.iloc[0] and "diverged" in table.reason.iloc[0]
     assert "**FAILED**: diverged" in (tmp_path / "robustness.md").read_text()

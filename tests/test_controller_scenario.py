@@ -22,6 +22,22 @@ def test_controller_override_is_merged_not_dropped():
     assert cfg.vehicle.m == 1800.0 and cfg.vehicle.Iz == 5000.0  # vehicle table merged
 
 
+def test_speed_carries_its_unit_and_the_file_key_stays_speed(tmp_path):
+    scenario = build_scenario(speed_kmh=54.0)
+    assert scenario.speed_kmh == 54.0 and scenario.speed_mps == pytest.approx(15.0)
+    assert build_scenario(scenario.to_dict()) == scenario  # the dict form round-trips
+    path = tmp_path / "s.toml"
+    path.write_text("speed = 72\n")  # km/h, as documented
+    assert load_scenario(path).speed_kmh == 72 and load_scenario(path, speed_kmh=36).speed_kmh == 36
+
+
+@pytest.mark.parametrize("where", ["override", "base"])
+def test_the_old_speed_keyword_names_the_new_one(where):
+    """``speed=`` was km/h here but m/s in the plant API: it is refused, not guessed."""
+    with pytest.raises(TypeError, match=r"got speed=36; the keyword is now speed_kmh \(km/h\)"):
+        build_scenario(speed=36) if where == "override" else build_scenario({"speed": 36})
+
+
 def test_scenario_file_sets_actuator_delay_and_model_parameters(tmp_path):
     path = tmp_path / "s.toml"
     path.write_text(
@@ -88,7 +104,7 @@ def test_measured_wheel_angle_feeds_the_actuator_model(no_wheel_mapping):
     runs = {}
     for mapping in (None, no_wheel_mapping):
         scenario = build_scenario(
-            mapping=mapping, maneuver="dlc", speed=54.0, duration=5.0,
+            mapping=mapping, maneuver="dlc", speed_kmh=54.0, duration=5.0,
             controller={"actuator_tau": 0.2}, plant_parameters={"tau_steer": 0.2},
         )  # fmt: skip
         runs[mapping] = run_closed_loop(scenario)

@@ -26,7 +26,7 @@ def cosim(*args: str) -> subprocess.CompletedProcess:
 @pytest.fixture(scope="module")
 def study():
     # the planar plant: Np 8 / Nc 1 stays stable on it, so every grid cell is a completed run
-    return study_from_options(base={"plant": str(PLANAR_FMU)}, maneuvers=["dlc"], speeds=[36.0])
+    return study_from_options(base={"plant": str(PLANAR_FMU)}, maneuvers=["dlc"], speeds_kmh=[36.0])
 
 
 def test_grid_equals_brute_force_loop_over_runs(tmp_path, study):
@@ -36,7 +36,7 @@ def test_grid_equals_brute_force_loop_over_runs(tmp_path, study):
     assert len(df) == 4
     for row in df.itertuples():
         scenario = build_scenario(
-            maneuver="dlc", speed=36.0, np=row.np, nc=row.nc, plant=str(PLANAR_FMU)
+            maneuver="dlc", speed_kmh=36.0, np=row.np, nc=row.nc, plant=str(PLANAR_FMU)
         )
         s = run_closed_loop(scenario)
         expected = s.summary["mean_abs_lateral_error_m"] + s.summary["mean_abs_yaw_error_rad"]
@@ -77,12 +77,12 @@ def test_two_scenario_grid_reuses_single_scenario_evaluations(tmp_path, study):
     kw = dict(store_path=store, workers=2, show_progress=False)
     alone = run_grid(study, space, out_dir=tmp_path / "a", **kw)
     planar = {"plant": str(PLANAR_FMU)}  # the plant of ``study``
-    both = study_from_options(base=planar, maneuvers=["dlc"], speeds=[36.0, 54.0])
+    both = study_from_options(base=planar, maneuvers=["dlc"], speeds_kmh=[36.0, 54.0])
     pair = run_grid(both, space, out_dir=tmp_path / "b", **kw)
     # the 36 km/h runs come from the store; only the 54 km/h ones are simulated
     assert (alone.attrs["simulations"], pair.attrs["simulations"]) == (4, 4)
     assert pair.attrs["store_hits"] == 4
-    other = study_from_options(base=planar, maneuvers=["dlc"], speeds=[54.0])
+    other = study_from_options(base=planar, maneuvers=["dlc"], speeds_kmh=[54.0])
     again = run_grid(other, space, out_dir=tmp_path / "c", **kw)
     assert (again.attrs["simulations"], again.attrs["store_hits"]) == (0, 4)
     for a, b, c in zip(alone.itertuples(), pair.itertuples(), again.itertuples(), strict=True):
@@ -97,8 +97,8 @@ def test_robust_study_reuses_perturbed_single_scenario_runs(tmp_path):
     space, store = HorizonSpace((9, 10), (2, 2)), tmp_path / "s.sqlite"
     kw = dict(store_path=store, workers=2, show_progress=False)
     planar = {"plant": str(PLANAR_FMU)}  # (9, 2) completes on it, also at mu = 0.7
-    nominal = study_from_options(base=planar, maneuvers=["dlc"], speeds=[36.0])
-    slippery = study_from_options(base=planar, maneuvers=["dlc"], speeds=[36.0],
+    nominal = study_from_options(base=planar, maneuvers=["dlc"], speeds_kmh=[36.0])
+    slippery = study_from_options(base=planar, maneuvers=["dlc"], speeds_kmh=[36.0],
                                   plant_parameters={"mu": 0.7})  # fmt: skip
     a = run_grid(nominal, space, out_dir=tmp_path / "a", **kw)
     b = run_grid(slippery, space, out_dir=tmp_path / "b", **kw)

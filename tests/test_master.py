@@ -112,7 +112,7 @@ def test_open_loop_api_returns_dataframe(vehicle_fmu):
         {"time": [0.0, 1.0], "steering": [0.0, 0.02], "longitudinal": [100.0, 100.0]}
     )
     df = simulate_open_loop(
-        vehicle_fmu, inputs, step=0.02, duration=2.0, speed=10.0, extra_outputs=["Fz_fl"]
+        vehicle_fmu, inputs, step=0.02, duration=2.0, speed_mps=10.0, extra_outputs=["Fz_fl"]
     )
     assert list(df.columns) == ["time", "X", "Y", "psi", "vx", "vy", "r", "ay", "Fz_fl"]
     assert len(df) == 101 and df.time.iloc[-1] == pytest.approx(2.0)

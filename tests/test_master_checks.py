@@ -61,8 +61,8 @@ def test_messages_name_the_variable_the_value_and_the_range(c_fmu):
     fmu = c_fmu("reset_keeps_time2")
     with FMUPlant(fmu) as plant:
         messages = {
-            case: str(plant_problems(plant.file, mapping_from_dict(data, "m.toml"), speed=10.0)[0]
-                      .message)
+            case: str(plant_problems(plant.file, mapping_from_dict(data, "m.toml"),
+                                     speed_mps=10.0)[0].message)
             for case, data in BAD.items()
         }  # fmt: skip
     assert messages["parameter below its min"] == (

@@ -426,7 +426,7 @@ def test_closed_loop_dlc_positions_match_the_python_path(vehicle_fmu):
     from cosim.closedloop.runner import run_closed_loop
     from cosim.closedloop.scenario import build_scenario
 
-    scenario = build_scenario(maneuver="dlc", speed=36.0)
+    scenario = build_scenario(maneuver="dlc", speed_kmh=36.0)
     paths = {}
     for integrator in ("python", "native"):
         plant = MappedPlant(FMUPlant(vehicle_fmu, integrator=integrator), load_mapping())

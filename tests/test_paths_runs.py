@@ -17,14 +17,14 @@ from cosim.closedloop.reference import example_paths
 
 
 def test_shipped_iso_centre_line_is_driven_to_the_end_like_the_built_in_course():
-    from_file = run_closed_loop(build_scenario(path="iso3888_1", speed=36.0))
+    from_file = run_closed_loop(build_scenario(path="iso3888_1", speed_kmh=36.0))
     s = from_file.summary
     assert s["completed"] and s["reason"] == "reached the end of the path"
     assert s["maneuver"] == "path" and s["path"].endswith("iso3888_1.csv")
     df = from_file.timeseries
     assert (df.X.iloc[0], df.Y.iloc[0]) == pytest.approx((-20.0, 0.0), abs=1e-9)
     assert df.X.iloc[-1] == pytest.approx(160.0, abs=0.6)
-    built_in = run_closed_loop(build_scenario(maneuver="iso3888_1", speed=36.0)).summary
+    built_in = run_closed_loop(build_scenario(maneuver="iso3888_1", speed_kmh=36.0)).summary
     assert s["max_abs_lateral_error_m"] == pytest.approx(built_in["max_abs_lateral_error_m"],
                                                          rel=0.03)  # fmt: skip
     assert s["max_abs_lateral_error_m"] < 0.1
@@ -58,8 +58,8 @@ def test_a_moved_and_turned_path_gives_the_same_run_in_its_own_coordinates(tmp_p
     y = shift[1] + s * wp.x + c * wp.y
     moved = tmp_path / "moved.csv"
     pd.DataFrame({"X": x, "Y": y}).to_csv(moved, index=False, float_format="%.9f")
-    a = run_closed_loop(build_scenario(path="iso3888_1", speed=36.0)).timeseries
-    b = run_closed_loop(build_scenario(path=str(moved), speed=36.0)).timeseries
+    a = run_closed_loop(build_scenario(path="iso3888_1", speed_kmh=36.0)).timeseries
+    b = run_closed_loop(build_scenario(path=str(moved), speed_kmh=36.0)).timeseries
     assert len(a) == len(b)
     assert np.allclose(b.lateral_error, a.lateral_error, atol=2e-4)
     back_x = c * (b.X - shift[0]) + s * (b.Y - shift[1])

@@ -11,7 +11,7 @@ from cosim.closedloop import build_scenario, run_closed_loop
 @pytest.mark.parametrize("maneuver", ["dlc", "lane_change", "circle", "iso3888_1"])
 @pytest.mark.parametrize("speed", [36.0, 54.0])
 def test_every_maneuver_completes_on_the_default_plant(maneuver, speed):
-    s = run_closed_loop(build_scenario(maneuver=maneuver, speed=speed)).summary
+    s = run_closed_loop(build_scenario(maneuver=maneuver, speed_kmh=speed)).summary
     assert s["completed"], s["reason"]
     assert s["qp_failures"] == 0
     # Measured max |lateral error| (m), 36 / 54 km/h: dlc 0.043 / 0.48, lane_change 0.062 /
@@ -26,8 +26,8 @@ def test_every_maneuver_completes_on_the_default_plant(maneuver, speed):
 @pytest.mark.slow
 def test_steering_lag_is_what_costs_accuracy_at_54_kmh():
     """With an ideal actuator the default plant is tracked about as well as the planar one."""
-    ideal = build_scenario(maneuver="dlc", speed=54.0, plant_parameters={"tau_steer": 0.0})
-    lagging = build_scenario(maneuver="dlc", speed=54.0)
+    ideal = build_scenario(maneuver="dlc", speed_kmh=54.0, plant_parameters={"tau_steer": 0.0})
+    lagging = build_scenario(maneuver="dlc", speed_kmh=54.0)
     e_ideal = run_closed_loop(ideal).summary["max_abs_lateral_error_m"]
     e_lag = run_closed_loop(lagging).summary["max_abs_lateral_error_m"]
     assert e_ideal < 0.15 < 0.3 < e_lag  # measured 0.065 m and 0.48 m

@@ -117,7 +117,7 @@ def test_robust_study_reuses_the_store_and_combines_single_scenario_runs(tmp_pat
     kw["store_path"] = tmp_path / "s.sqlite"
     pset = _set({"name": "nominal"}, {"name": "mu 0.8", "mu": 0.8},
                 {"name": "heavy", "mass_scale": 1.1})  # fmt: skip
-    robust = study_from_options(base=PLANAR, maneuvers=["dlc"], speeds=[36.0], mode="max",
+    robust = study_from_options(base=PLANAR, maneuvers=["dlc"], speeds_kmh=[36.0], mode="max",
                                 perturbations=pset)  # fmt: skip
     labels = [s.split("[")[-1] for s in robust.label.split(" + ")]
     assert labels[0] == "dlc@36kmh" and labels[1] == "mu=0.8]" and labels[2].startswith("m=")
@@ -132,7 +132,7 @@ def test_robust_study_reuses_the_store_and_combines_single_scenario_runs(tmp_pat
     for i, row in enumerate(first.itertuples()):
         assert row.completed
         assert row.fitness == max(g.fitness.iloc[i] for g in singles)
-    k = study_from_options(base=PLANAR, maneuvers=["dlc"], speeds=[36.0], mode="mean+std",
+    k = study_from_options(base=PLANAR, maneuvers=["dlc"], speeds_kmh=[36.0], mode="mean+std",
                            k=2.0, perturbations=pset)  # fmt: skip
     spread = run_grid(k, space, out_dir=tmp_path / "k", **kw)
     assert spread.attrs["simulations"] == 0
@@ -146,7 +146,7 @@ def test_robust_study_reuses_the_store_and_combines_single_scenario_runs(tmp_pat
 @pytest.mark.slow
 def test_tuned_margin_equals_the_grid_on_a_real_case(tmp_path):
     # the planar plant at 54 km/h: Np = 8 diverges, longer horizons complete
-    study = study_from_options(base=PLANAR, maneuvers=["dlc"], speeds=[54.0])
+    study = study_from_options(base=PLANAR, maneuvers=["dlc"], speeds_kmh=[54.0])
     space, store = HorizonSpace((7, 14), (1, 1)), tmp_path / "s.sqlite"
     result = run_tune(study, space, out_dir=tmp_path / "t", pop_size=4, max_iter=2,
                       store_path=store, workers=2, show_progress=False)  # fmt: skip
@@ -195,19 +195,19 @@ def test_bad_combine_and_k_are_one_line_errors(tmp_path, args, message):
 
 def test_bad_study_input_is_refused_in_process():
     with pytest.raises(ScenarioError, match="k of mean\\+std"):
-        study_from_options(base=PLANAR, maneuvers=["dlc"], speeds=[36.0], k=-2.0)
+        study_from_options(base=PLANAR, maneuvers=["dlc"], speeds_kmh=[36.0], k=-2.0)
     with pytest.raises(ScenarioError, match="got 'median'"):
-        study_from_options(base=PLANAR, maneuvers=["dlc"], speeds=[36.0], mode="median")
+        study_from_options(base=PLANAR, maneuvers=["dlc"], speeds_kmh=[36.0], mode="median")
     lag = _set({"name": "slow actuator", "tau_steer": 0.2})  # the planar plant has no lag
     with pytest.raises(ScenarioError, match="'slow actuator' sets tau_steer, but vehicle_planar"):
-        study_from_options(base=PLANAR, maneuvers=["dlc"], speeds=[36.0], perturbations=lag)
+        study_from_options(base=PLANAR, maneuvers=["dlc"], speeds_kmh=[36.0], perturbations=lag)
     faster = _set({"name": "nominal"}, {"name": "fast", "speed": 54.0})
     with pytest.raises(ScenarioError, match="'fast' of dlc@36kmh and 'nominal' of dlc@54kmh"):
-        study_from_options(base=PLANAR, maneuvers=["dlc"], speeds=[36.0, 54.0],
+        study_from_options(base=PLANAR, maneuvers=["dlc"], speeds_kmh=[36.0, 54.0],
                            perturbations=faster)  # fmt: skip
     renamed = _set({"name": "icy", "mu": 0.3}, parameters={"mu": ["friction"]})
     with pytest.raises(ScenarioError, match="no parameter 'friction'"):
-        study_from_options(base=PLANAR, maneuvers=["dlc"], speeds=[36.0], perturbations=renamed)
+        study_from_options(base=PLANAR, maneuvers=["dlc"], speeds_kmh=[36.0], perturbations=renamed)
 
 
 def test_probing_agrees_with_the_grid_on_a_stored_real_grid():

@@ -19,9 +19,9 @@ from cosim.schedule import load_schedule, write_schedule
 
 def test_tuned_speeds_give_bands_midway_with_open_outer_bands(tmp_path) -> None:
     schedule = HorizonSchedule.from_tuned([54, 36, 90, 72], [(14, 4), (10, 3), (30, 6), (20, 5)])
-    edges = [(b.speed_min, b.speed_max) for b in schedule.bands]
+    edges = [(b.speed_min_kmh, b.speed_max_kmh) for b in schedule.bands]
     assert edges == [(None, 45.0), (45.0, 63.0), (63.0, 81.0), (81.0, None)]
-    assert [(b.np, b.nc, b.tuned_speed) for b in schedule.bands] == [
+    assert [(b.np, b.nc, b.tuned_speed_kmh) for b in schedule.bands] == [
         (10, 3, 36.0), (14, 4, 54.0), (20, 5, 72.0), (30, 6, 90.0),
     ]  # fmt: skip
     assert load_schedule(write_schedule(schedule, tmp_path / "s.toml")) == schedule

@@ -15,7 +15,7 @@ import cosim.tuning.executors
 from cosim.closedloop import build_scenario
 from cosim.horizon_task import FitnessWeights, horizon_task_factory
 from cosim.tuning.evaluation import Penalty
-factory = horizon_task_factory([build_scenario(maneuver="dlc", speed=36.0)], FitnessWeights(),
+factory = horizon_task_factory([build_scenario(maneuver="dlc", speed_kmh=36.0)], FitnessWeights(),
                                "sum", Penalty(8.0))
 task = factory()  # what a worker process runs once: loads the FMU
 print(json.dumps(sorted(m for m in ("matplotlib", "tqdm", "dask", "distributed")

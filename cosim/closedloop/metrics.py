@@ -50,7 +50,7 @@ def summarize(
     saturated = int(frame.loc[controlled, "saturated"].sum())
     summary: dict[str, Any] = {
         "maneuver": scenario.maneuver,
-        "speed_kmh": scenario.speed,
+        "speed_kmh": scenario.speed_kmh,
         "np": config.np,
         "nc": config.nc,
         "T_s": config.T,

@@ -64,10 +64,11 @@ TOP_LEVEL_KEYS = {
 
 @dataclass(frozen=True)
 class Scenario:
-    """Everything one closed-loop run needs. ``speed`` is in km/h, as on the command line."""
+    """Everything one closed-loop run needs; ``speed_kmh`` is the file's and the CLI's
+    ``speed`` (km/h), ``speed_mps`` the same in m/s, the unit of the plant and controller."""
 
     maneuver: str = "dlc"
-    speed: float = 36.0
+    speed_kmh: float = 36.0
     plant: str = field(default_factory=default_plant)
     mapping: str | None = None
     interface: str = "auto"
@@ -88,7 +89,7 @@ class Scenario:
             raise ScenarioError(
                 f"unknown maneuver {self.maneuver!r}; expected one of {', '.join(MANEUVERS)}"
             )
-        check_real("speed (km/h)", self.speed, positive=True, error=ScenarioError)
+        check_real("speed (km/h)", self.speed_kmh, positive=True, error=ScenarioError)
         if self.duration is not None:
             check_real("duration (s)", self.duration, positive=True, error=ScenarioError)
         check_real("limits.max_lateral_error (m)", self.max_lateral_error, positive=True,
@@ -107,7 +108,8 @@ class Scenario:
 
     @property
     def speed_mps(self) -> float:
-        return self.speed / 3.6
+        """The initial and target speed in m/s."""
+        return self.speed_kmh / 3.6
 
     def mpc_config(self) -> MPCConfig:
         """The controller settings as a validated :class:`controller.MPCConfig`."""
@@ -165,7 +167,6 @@ def load_scenario(file: str | Path, /, **overrides: Any) -> Scenario:
         key: data[key]
         for key in (
             "maneuver",
-            "speed",
             "interface",
             "duration",
             "path_smoothing",
@@ -173,6 +174,8 @@ def load_scenario(file: str | Path, /, **overrides: Any) -> Scenario:
         )
         if key in data
     }
+    if "speed" in data:
+        kwargs["speed_kmh"] = data["speed"]
     for key in ("plant", "mapping", "horizons"):
         if key in data:
             if not isinstance(data[key], str):
@@ -192,7 +195,7 @@ def load_scenario(file: str | Path, /, **overrides: Any) -> Scenario:
     if "max_lateral_error" in limits:
         kwargs["max_lateral_error"] = limits["max_lateral_error"]
     scenario = build_scenario(kwargs, **overrides)
-    if "speed" in data and overrides.get("speed") is None and has_speed_profile(scenario):
+    if "speed" in data and overrides.get("speed_kmh") is None and has_speed_profile(scenario):
         raise ScenarioError(
             f"{path}: speed = {data['speed']!r} would be ignored: the run has a speed profile "
             "(speed_profile or the path file's speed column); remove one of them"
@@ -203,8 +206,10 @@ def load_scenario(file: str | Path, /, **overrides: Any) -> Scenario:
 def build_scenario(base: dict[str, Any] | None = None, **overrides: Any) -> Scenario:
     """A :class:`Scenario` from a dict plus overrides; ``np``/``nc``/``T`` go to the controller,
     ``paper_bounds=True`` sets the paper's |delta| <= 2.5 deg (Eq. 14). A ``controller``
-    override is merged key by key into the base's (its ``vehicle`` table too)."""
+    override is merged key by key into the base's (its ``vehicle`` table too). The speed is
+    ``speed_kmh`` (km/h); the old keyword ``speed`` raises a ``TypeError`` naming it."""
     kwargs = dict(base or {})
+    _reject_renamed(kwargs, overrides)
     controller = _merged(kwargs.pop("controller", None), overrides.pop("controller", None))
     for key in ("np", "nc", "T"):
         value = overrides.pop(key, None)
@@ -219,6 +224,20 @@ def build_scenario(base: dict[str, Any] | None = None, **overrides: Any) -> Scen
         return Scenario(**kwargs)
     except TypeError as exc:
         raise ScenarioError(str(exc)) from None
+
+
+RENAMED = {"speed": "speed_kmh"}  # old keyword -> its name with the unit
+
+
+def _reject_renamed(*settings: dict[str, Any]) -> None:
+    """A keyword renamed to carry its unit gives an error naming the new one, not a run at a
+    silently different speed."""
+    for table in settings:
+        for old, new in RENAMED.items():
+            if old in table:
+                raise TypeError(
+                    f"build_scenario() got {old}={table[old]!r}; the keyword is now {new} (km/h)"
+                )
 
 
 def _path_or_maneuver(kwargs: dict[str, Any], overrides: dict[str, Any]) -> None:

@@ -24,7 +24,7 @@ INTEGER_TYPES = (
     "UInt64",
 )  # fmt: skip
 OUTPUT_CAUSALITIES = ("output", "local")
-INSPECT_SPEED = 10.0  # m/s: where inspect evaluates [initial_speed] expressions
+INSPECT_SPEED_MPS = 10.0  # m/s: where inspect evaluates [initial_speed] expressions
 
 
 @dataclass(frozen=True)
@@ -155,7 +155,7 @@ def _start_problems(
     fmu: FMUFile,
     mapping: Mapping,
     parameters: MappingType[str, float],
-    speed: float | None,
+    speed_mps: float | None,
 ) -> list[Problem]:
     variables = {v.name: v for v in fmu.model_description.modelVariables}
     name = fmu.path.name
@@ -181,17 +181,19 @@ def _start_problems(
                 Problem(var_name, start_value_problem(variables, var_name, 0.0, name), FMUError)
             )
             continue
-        if speed is None:
+        if speed_mps is None:
             continue
         try:
-            value = mapping.start_values(speed, env, only=var_name)[var_name]
+            value = mapping.start_values(speed_mps, env, only=var_name)[var_name]
         except MappingError as exc:
             problems.append(Problem(var_name, str(exc)))
             continue
         problem = start_value_problem(variables, var_name, value, name)
         if problem:
             problems.append(
-                Problem(var_name, f"{where} = {expr!r} at v = {speed:g} m/s: {problem}", FMUError)
+                Problem(
+                    var_name, f"{where} = {expr!r} at v = {speed_mps:g} m/s: {problem}", FMUError
+                )
             )
     return problems
 
@@ -214,12 +216,12 @@ def plant_problems(
     interface: str = "auto",
     *,
     parameters: MappingType[str, float] | None = None,
-    speed: float | None = None,
+    speed_mps: float | None = None,
 ) -> list[Problem]:
     """Everything the master would refuse about ``fmu`` driven through ``mapping``.
 
     ``interface`` is the one asked for ("auto" defers to the mapping's ``interface`` key);
-    ``parameters`` are extra start values (a scenario's plant parameters); with ``speed``
+    ``parameters`` are extra start values (a scenario's plant parameters); with ``speed_mps``
     (m/s) the ``[initial_speed]`` expressions are evaluated and range-checked too.
     """
     problems = []
@@ -228,7 +230,7 @@ def plant_problems(
     except FMUError as exc:
         problems.append(Problem("interface", str(exc), FMUError))
     problems += _signal_problems(fmu, mapping)
-    problems += _start_problems(fmu, mapping, parameters or {}, speed)
+    problems += _start_problems(fmu, mapping, parameters or {}, speed_mps)
     return problems
 
 
@@ -239,16 +241,16 @@ def raise_first(problems: list[Problem]) -> None:
 
 
 def trial_start_problems(
-    fmu: FMUFile, mapping: Mapping, interface: str = "auto", speed: float = INSPECT_SPEED
+    fmu: FMUFile, mapping: Mapping, interface: str = "auto", speed_mps: float = INSPECT_SPEED_MPS
 ) -> list[Problem]:
-    """Instantiate and initialise the FMU as a run would (at ``speed``, m/s): what only the
+    """Instantiate and initialise the FMU as a run would (at ``speed_mps``, m/s): what only the
     FMU itself can reveal, such as a start value it drops or a library that fails to load."""
     from cosim.plant.fmu_plant import FMUPlant
     from cosim.plant.mapped_plant import MappedPlant
 
     try:
         with FMUPlant(fmu.path, interface=effective_interface(interface, mapping)) as plant:
-            MappedPlant(plant, mapping).start(speed)
+            MappedPlant(plant, mapping).start(speed_mps)
     except CosimError as exc:
         return [Problem("initialisation", str(exc), type(exc))]
     return []

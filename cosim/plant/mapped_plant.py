@@ -62,26 +62,26 @@ class MappedPlant:
 
     def start(
         self,
-        speed: float,
+        speed_mps: float,
         parameters: MappingType[str, float] | None = None,
         start_values: MappingType[str, float] | None = None,
     ) -> np.ndarray:
-        """Initialise the plant at ``speed`` (m/s); return the first canonical outputs."""
-        if not math.isfinite(speed):
-            raise FMUError(f"initial speed must be finite, got {speed!r}")
+        """Initialise the plant at ``speed_mps`` (m/s); return the first canonical outputs."""
+        if not math.isfinite(speed_mps):
+            raise FMUError(f"initial speed must be finite (m/s), got {speed_mps!r}")
         parameters = dict(parameters or {})
         raise_first(
             plant_problems(
                 self.plant.file, self.mapping, self.plant.interface, parameters=parameters,
-                speed=speed,
+                speed_mps=speed_mps,
             )
         )  # fmt: skip
         params = {**self.mapping.parameters, **parameters}
         env = {**self.parameter_defaults(), **params}
-        values = {**params, **self.mapping.start_values(speed, env), **dict(start_values or {})}
+        values = {**params, **self.mapping.start_values(speed_mps, env), **dict(start_values or {})}
         self.plant.start(values)
         self._previous = None
-        self._speed0 = speed
+        self._speed0 = speed_mps
         return self.read()
 
     def apply(self, steering: float, longitudinal: float | None = None) -> None:

@@ -86,12 +86,12 @@ class Mapping:
         return names + list(self.parameters) + list(self.initial_speed)
 
     def start_values(
-        self, speed: float, parameters: dict[str, float], only: str | None = None
+        self, speed_mps: float, parameters: dict[str, float], only: str | None = None
     ) -> dict[str, float]:
-        """Start values that put the plant at ``speed`` (m/s), from ``[initial_speed]``
+        """Start values that put the plant at ``speed_mps`` (m/s), from ``[initial_speed]``
         (all of them, or the one named ``only``)."""
         env = dict(parameters)
-        env["v"] = speed
+        env["v"] = speed_mps
         return {
             name: _evaluate(expr, env, f"{self.source}: [initial_speed] {name}")
             for name, expr in self.initial_speed.items()
