@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-import numbers
 from dataclasses import dataclass, field, fields
 from typing import Any
 
@@ -11,6 +10,7 @@ import osqp
 
 from controller.discretize import DISCRETIZATIONS
 from controller.params import VehicleParams
+from controller.validation import check_int, check_real
 
 __all__ = ["MPCConfig", "OSQP_SETTING_NAMES", "OUTPUT_MODES", "PAPER_DELTA_MAX", "QP_SOLVERS"]
 
@@ -213,11 +213,7 @@ class MPCConfig:
 
 
 def _check_int(name: str, value: object, minimum: int) -> int:
-    if isinstance(value, bool) or not isinstance(value, numbers.Integral):
-        raise TypeError(f"MPCConfig.{name} must be an int >= {minimum}, got {value!r}")
-    if value < minimum:
-        raise ValueError(f"MPCConfig.{name} must be >= {minimum}, got {value}")
-    return int(value)
+    return check_int(f"MPCConfig.{name}", value, minimum=minimum)
 
 
 def _check_real(
@@ -228,13 +224,6 @@ def _check_real(
     nonnegative: bool = False,
     allow_inf: bool = False,
 ) -> float:
-    expected = " and > 0" if positive else " and >= 0" if nonnegative else ""
-    if isinstance(value, bool) or not isinstance(value, numbers.Real):
-        raise TypeError(f"MPCConfig.{name} must be a real number{expected}, got {value!r}")
-    if math.isnan(value) or (math.isinf(value) and not allow_inf):
-        raise ValueError(f"MPCConfig.{name} must be finite{expected}, got {value}")
-    if positive and value <= 0:
-        raise ValueError(f"MPCConfig.{name} must be > 0, got {value}")
-    if nonnegative and value < 0:
-        raise ValueError(f"MPCConfig.{name} must be >= 0, got {value}")
-    return float(value)
+    return check_real(
+        f"MPCConfig.{name}", value, positive=positive, nonnegative=nonnegative, allow_inf=allow_inf
+    )

@@ -26,12 +26,12 @@ from __future__ import annotations
 
 import inspect
 import math
-import numbers
 from collections.abc import Callable
 
 import numpy as np
 
 from controller.paths import ReferencePath
+from controller.validation import check_real
 
 __all__ = ["MANEUVERS", "make_maneuver", "dlc_lateral", "iso3888_1_geometry"]
 
@@ -69,7 +69,7 @@ def _graph_path(
 
 def _x_grid(x_start: float, x_end: float, ds: float) -> np.ndarray:
     _positive("ds", ds)
-    if not (math.isfinite(x_start) and math.isfinite(x_end)) or x_end <= x_start:
+    if check_real("x_start", x_start) >= check_real("x_end", x_end):
         raise ValueError(f"need finite x_start < x_end, got x_start={x_start}, x_end={x_end}")
     n = int(math.ceil((x_end - x_start) / ds)) + 1
     return np.linspace(x_start, x_end, max(n, 2))
@@ -107,7 +107,7 @@ def lane_change(
 ) -> ReferencePath:
     """Single lane change ``Y = offset/2 (1 + tanh(4 (X - x_center)/length))``."""
     _positive("length", length)
-    if not math.isfinite(offset) or offset == 0:
+    if check_real("offset", offset) == 0:
         raise ValueError(f"offset must be finite and non-zero, got {offset}")
     X = _x_grid(x_start, x_end, ds)
     k = 4.0 / length
@@ -218,7 +218,4 @@ def make_maneuver(name: str, **params: float | str) -> ReferencePath:
 
 
 def _positive(name: str, value: float) -> None:
-    if isinstance(value, bool) or not isinstance(value, numbers.Real):
-        raise TypeError(f"{name} must be a number, got {value!r}")
-    if not math.isfinite(value) or value <= 0:
-        raise ValueError(f"{name} must be a finite number > 0, got {value}")
+    check_real(name, value, positive=True)

@@ -2,10 +2,10 @@
 
 from __future__ import annotations
 
-import math
-import numbers
 from dataclasses import asdict, dataclass, fields
 from typing import Any
+
+from controller.validation import check_real
 
 __all__ = ["VehicleParams"]
 
@@ -47,14 +47,10 @@ class VehicleParams:
     front_force_x_sign: float = -1.0
 
     def __post_init__(self) -> None:
-        for name in ("m", "Iz", "Ccf", "Ccr", "lf", "lr"):
-            value = getattr(self, name)
-            if not _is_real(value) or not math.isfinite(value) or value <= 0:
-                raise ValueError(f"VehicleParams.{name} must be a finite number > 0, got {value!r}")
-        for name in ("Clf", "Clr", "sf", "sr"):
-            value = getattr(self, name)
-            if not _is_real(value) or not math.isfinite(value):
-                raise ValueError(f"VehicleParams.{name} must be a finite number, got {value!r}")
+        for name in ("m", "Iz", "Ccf", "Ccr", "lf", "lr", "Clf", "Clr", "sf", "sr"):
+            positive = name in ("m", "Iz", "Ccf", "Ccr", "lf", "lr")
+            check_real(f"VehicleParams.{name}", getattr(self, name), positive=positive,
+                       type_error=ValueError)  # fmt: skip
         if self.front_force_x_sign not in (-1.0, 1.0):
             raise ValueError(
                 f"VehicleParams.front_force_x_sign must be -1 (physical) or +1 (as printed in "
@@ -82,7 +78,3 @@ class VehicleParams:
     def to_dict(self) -> dict[str, float]:
         """Plain dict of the parameters (round-trips through :meth:`from_dict`)."""
         return asdict(self)
-
-
-def _is_real(value: object) -> bool:
-    return isinstance(value, numbers.Real) and not isinstance(value, bool)

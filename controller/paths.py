@@ -18,6 +18,8 @@ from typing import NamedTuple
 
 import numpy as np
 
+from controller.validation import check_real
+
 __all__ = ["Projection", "ReferencePath", "wrap_angle"]
 
 _TWO_PI = 2.0 * math.pi
@@ -72,8 +74,7 @@ class ReferencePath:
             raise ValueError(f"x and y must have the same length, got {x.size} and {y.size}")
         heading = None if heading is None else _as_points("heading", heading, x.size)
         curvature = None if curvature is None else _as_points("curvature", curvature, x.size)
-        if not (isinstance(window, int | float) and math.isfinite(window) and window > 0):
-            raise ValueError(f"window must be a finite number > 0, got {window!r}")
+        check_real("window", window, positive=True, type_error=ValueError)
         if closed and x.size > 2 and math.hypot(x[-1] - x[0], y[-1] - y[0]) < 1e-12:
             x, y = x[:-1], y[:-1]
             heading = None if heading is None else heading[:-1]

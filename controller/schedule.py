@@ -23,6 +23,7 @@ import numpy as np
 from controller.config import MPCConfig
 from controller.mpc import LTVMPC, MPCStep
 from controller.paths import ReferencePath
+from controller.validation import check_int, check_real
 
 __all__ = ["DEFAULT_HYSTERESIS_KMH", "HorizonBand", "HorizonSchedule", "ScheduledMPC"]
 
@@ -63,13 +64,7 @@ class HorizonSchedule:
         object.__setattr__(self, "bands", tuple(self.bands))
         if not self.bands:
             raise ValueError("a schedule needs at least one band")
-        h = self.hysteresis_kmh
-        if (
-            isinstance(h, bool)
-            or not isinstance(h, int | float)
-            or not (math.isfinite(h) and h >= 0)
-        ):
-            raise ValueError(f"hysteresis_kmh must be a finite number >= 0, got {h!r}")
+        check_real("hysteresis_kmh", self.hysteresis_kmh, nonnegative=True, type_error=ValueError)
         for i, band in enumerate(self.bands):
             _check_band(i, band, len(self.bands))
         for i in range(1, len(self.bands)):
@@ -127,10 +122,8 @@ class HorizonSchedule:
 
 def _check_band(i: int, band: HorizonBand, n: int) -> None:
     for name in ("np", "nc"):
-        value = getattr(band, name)
-        if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < 1:
-            raise ValueError(f"band[{i}] ({band.label()}): {name} must be an integer >= 1, "
-                             f"got {value!r}")  # fmt: skip
+        check_int(f"band[{i}] ({band.label()}): {name}", getattr(band, name), minimum=1,
+                  type_error=ValueError)  # fmt: skip
     if band.nc > band.np:
         raise ValueError(f"band[{i}] ({band.label()}): nc = {band.nc} > np = {band.np}")
     for name in ("speed_min", "speed_max"):  # the file's keys; the fields end in _kmh
@@ -140,12 +133,8 @@ def _check_band(i: int, band: HorizonBand, n: int) -> None:
             if not outer:
                 raise ValueError(f"band[{i}]: only the outer bands may be open-ended "
                                  f"({name} missing)")  # fmt: skip
-        elif (
-            isinstance(value, bool)
-            or not isinstance(value, int | float)
-            or not math.isfinite(value)
-        ):
-            raise ValueError(f"band[{i}]: {name} must be a finite number (km/h), got {value!r}")
+        else:
+            check_real(f"band[{i}]: {name} (km/h)", value, type_error=ValueError)
     if band.speed_min_kmh is not None and band.speed_max_kmh is not None:
         if band.speed_max_kmh <= band.speed_min_kmh:
             raise ValueError(f"band[{i}] ({band.label()}): speed_max must exceed speed_min")

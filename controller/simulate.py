@@ -17,6 +17,7 @@ from scipy.integrate import solve_ivp
 from controller.mpc import LTVMPC
 from controller.params import VehicleParams
 from controller.paths import ReferencePath
+from controller.validation import check_real
 
 __all__ = ["bicycle_plant_rhs", "simulate_bicycle"]
 
@@ -54,10 +55,8 @@ def simulate_bicycle(
     on the path start point, aligned with it). Returns one row per control step with time,
     state, steering, errors w.r.t. the path (projection of the CG) and solver information.
     """
-    if not (math.isfinite(speed_mps) and speed_mps > 0):
-        raise ValueError(f"speed_mps must be finite and > 0 (m/s), got {speed_mps}")
-    if not (math.isfinite(duration) and duration > 0):
-        raise ValueError(f"duration must be finite and > 0, got {duration}")
+    check_real("speed_mps (m/s)", speed_mps, positive=True)
+    check_real("duration (s)", duration, positive=True)
     p = plant or mpc.config.vehicle
     T = mpc.config.T
     if x0 is None:

@@ -16,7 +16,8 @@ frozen while the output is saturated and the error would drive it further into s
 from __future__ import annotations
 
 import math
-import numbers
+
+from controller.validation import check_real
 
 __all__ = ["SPEED_MODES", "SpeedController"]
 
@@ -112,19 +113,14 @@ class SpeedController:
 
 
 def _real(name: str, value: object, *, positive: bool = False) -> None:
-    if isinstance(value, bool) or not isinstance(value, numbers.Real):
-        raise TypeError(f"SpeedController {name} must be a number, got {value!r}")
-    if not math.isfinite(value) or value < 0 or (positive and value == 0):
-        raise ValueError(
-            f"SpeedController {name} must be finite and {'> 0' if positive else '>= 0'}, "
-            f"got {value}"
-        )
+    check_real(f"SpeedController {name}", value, positive=positive, nonnegative=True)
 
 
 def _limits(name: str, value: object, *, allow_inf: bool) -> tuple[float, float]:
     if not isinstance(value, tuple | list) or len(value) != 2:
         raise ValueError(f"SpeedController {name} must be a (min, max) pair, got {value!r}")
-    lo, hi = float(value[0]), float(value[1])
+    lo = check_real(f"SpeedController {name}[0]", value[0], allow_inf=True)
+    hi = check_real(f"SpeedController {name}[1]", value[1], allow_inf=True)
     if math.isnan(lo) or math.isnan(hi) or not lo < hi:
         raise ValueError(f"SpeedController {name} needs min < max, got {value!r}")
     if not allow_inf and not (math.isfinite(lo) and math.isfinite(hi)):

@@ -13,6 +13,8 @@ import math
 
 import numpy as np
 
+from controller.validation import check_real
+
 __all__ = ["SpeedProfile"]
 
 
@@ -36,19 +38,15 @@ class SpeedProfile:
                 f"{s_arr.size} arc lengths and {v_arr.size} speeds"
             )
         for i, (si, vi) in enumerate(zip(s_arr, v_arr, strict=True)):
-            if not math.isfinite(si):
-                raise ValueError(f"speed profile s[{i}] = {si} is not finite")
-            if not (math.isfinite(vi) and vi > 0):
-                raise ValueError(f"speed profile speed[{i}] = {vi} m/s: expected finite and > 0")
+            check_real(f"speed profile s[{i}] (m)", si)
+            check_real(f"speed profile speed[{i}] (m/s)", vi, positive=True)
             if i and si <= s_arr[i - 1]:
                 raise ValueError(
                     f"speed profile s[{i}] = {si} m must be greater than s[{i - 1}] = "
                     f"{s_arr[i - 1]} m (arc lengths strictly increasing)"
                 )
         if period is not None:
-            period = float(period)
-            if not (math.isfinite(period) and period > 0):
-                raise ValueError(f"speed profile period must be finite and > 0, got {period}")
+            period = check_real("speed profile period (m)", period, positive=True)
         self._s = s_arr
         self._v = v_arr
         self.period = period

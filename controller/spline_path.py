@@ -27,6 +27,7 @@ from scipy.spatial import cKDTree
 
 from controller.paths import ReferencePath, wrap_angle
 from controller.speed_profile import SpeedProfile
+from controller.validation import check_real
 from controller.waypoints import WaypointError, Waypoints
 
 __all__ = [
@@ -117,10 +118,8 @@ def smooth_waypoints(
         wheelbase, delta_max: vehicle wheelbase [m] and steering bound [rad]; when both are
             given, a curvature radius below ``wheelbase / tan(delta_max)`` is an error.
     """
-    if not (math.isfinite(smoothing) and smoothing >= 0):
-        raise ValueError(f"smoothing must be a finite number >= 0 (m), got {smoothing}")
-    if not (math.isfinite(ds) and ds > 0):
-        raise ValueError(f"ds must be a finite number > 0 (m), got {ds}")
+    check_real("smoothing (m)", smoothing, nonnegative=True)
+    check_real("ds (m)", ds, positive=True)
     wp = waypoints
     closed = wp.closed
     m = wp.x.size

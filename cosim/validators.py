@@ -1,28 +1,22 @@
 """Checks of numbers a user sets (scenario, mapping, tuning, CLI): one wording, typed errors.
 
-Each check returns the value converted (``int`` or ``float``) or raises ``error`` (a
-:class:`cosim.errors.CosimError` subclass) with one line naming the setting, what was
-expected and what was given. ``bool`` is never accepted as a number.
+The checks are :mod:`controller.validation`'s, raising ``error`` (a
+:class:`cosim.errors.CosimError` subclass) for a wrong type and a bad value alike, so that
+the command line prints the one line without a traceback. ``bool`` is never a number.
 """
 
 from __future__ import annotations
 
-import math
-import numbers
-
+from controller import validation
+from controller.validation import is_real as is_number
 from cosim.errors import CosimError
 
-
-def is_number(value: object) -> bool:
-    """A real number (int, float, numpy scalar), not a bool."""
-    return isinstance(value, numbers.Real) and not isinstance(value, bool)
+__all__ = ["check_int", "check_real", "is_number"]
 
 
 def check_int(name: str, value: object, *, minimum: int = 1, error=CosimError) -> int:
     """``value`` as an int ``>= minimum``."""
-    if not isinstance(value, numbers.Integral) or isinstance(value, bool) or value < minimum:
-        raise error(f"{name} must be an integer >= {minimum}, got {value!r}")
-    return int(value)
+    return validation.check_int(name, value, minimum=minimum, error=error, type_error=error)
 
 
 def check_real(
@@ -34,9 +28,6 @@ def check_real(
     error=CosimError,
 ) -> float:
     """``value`` as a finite float, optionally ``> 0`` or ``>= 0``."""
-    if not is_number(value):
-        raise error(f"{name} must be a number, got {value!r}")
-    bound = " > 0" if positive else " >= 0" if nonnegative else ""
-    if not math.isfinite(value) or (positive and value <= 0) or (nonnegative and value < 0):
-        raise error(f"{name} must be a finite number{bound}, got {value!r}")
-    return float(value)
+    return validation.check_real(
+        name, value, positive=positive, nonnegative=nonnegative, error=error, type_error=error
+    )

@@ -225,8 +225,8 @@ def test_number_checks_share_one_wording():
     for bad in (True, 2.5, 0, "3"):
         with pytest.raises(OutputError, match=r"^workers must be an integer >= 1, got "):
             check_int("workers", bad, error=OutputError)
-    with pytest.raises(ScenarioError, match=r"^speed must be a number, got True$"):
-        check_real("speed", True, error=ScenarioError)
+    with pytest.raises(ScenarioError, match=r"^speed must be a finite number > 0, got True$"):
+        check_real("speed", True, positive=True, error=ScenarioError)
     for bad in (0.0, -1.0, float("nan"), float("inf")):
         with pytest.raises(ScenarioError, match=r"^speed must be a finite number > 0, got "):
             check_real("speed", bad, positive=True, error=ScenarioError)

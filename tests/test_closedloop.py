@@ -178,7 +178,7 @@ def test_scenario_file_and_flag_overrides(tmp_path):
     ("overrides", "message"),
     [
         ({"np": 3, "nc": 5}, "nc must be <= np, got nc=5 > np=3"),
-        ({"np": 0, "nc": 1}, "np must be >= 1, got 0"),
+        ({"np": 0, "nc": 1}, "np must be an integer >= 1, got 0"),
         ({"maneuver": "slalom"}, "unknown maneuver 'slalom'"),
         ({"speed_kmh": 0.0}, "speed (km/h) must be a finite number > 0, got 0.0"),
         ({"speed_kmh": -10.0}, "speed (km/h) must be a finite number > 0"),

@@ -48,11 +48,11 @@ def _closed_loop(cfg, speed, *, tau=0.2, delay=0, measured=False, maneuver="dlc"
 @pytest.mark.parametrize(
     ("kwargs", "message"),
     [
-        ({"actuator_tau": -0.1}, r"actuator_tau must be >= 0, got -0.1"),
-        ({"actuator_tau": math.inf}, r"actuator_tau must be finite and >= 0, got inf"),
-        ({"actuator_tau": math.nan}, r"actuator_tau must be finite and >= 0"),
-        ({"delay_steps": -1}, r"delay_steps must be >= 0, got -1"),
-        ({"delay_steps": 1.5}, r"delay_steps must be an int >= 0, got 1.5"),
+        ({"actuator_tau": -0.1}, r"actuator_tau must be a finite number >= 0, got -0.1$"),
+        ({"actuator_tau": math.inf}, r"actuator_tau must be a finite number >= 0, got inf$"),
+        ({"actuator_tau": math.nan}, r"actuator_tau must be a finite number >= 0, got nan$"),
+        ({"delay_steps": -1}, r"delay_steps must be an integer >= 0, got -1$"),
+        ({"delay_steps": 1.5}, r"delay_steps must be an integer >= 0, got 1.5$"),
         ({"qp_solver": "cvxopt"}, r"qp_solver must be one of \('daqp', 'osqp'\)"),
     ],
 )

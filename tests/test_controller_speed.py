@@ -78,12 +78,12 @@ def test_speed_mode_passes_the_target_through():
     ("kwargs", "message"),
     [
         ({"mode": "throttle"}, r"mode must be one of \('torque', 'acceleration', 'speed'\)"),
-        ({"T": 0.0}, r"T must be finite and > 0"),
-        ({"kp": -1.0}, r"kp must be finite and >= 0"),
-        ({"ki": math.nan}, r"ki must be finite"),
+        ({"T": 0.0}, r"SpeedController T must be a finite number > 0, got 0.0$"),
+        ({"kp": -1.0}, r"kp must be a finite number >= 0, got -1.0$"),
+        ({"ki": math.nan}, r"ki must be a finite number >= 0, got nan$"),
         ({"accel_limits": (1.0, -1.0)}, r"accel_limits needs min < max"),
         ({"accel_limits": (1.0,)}, r"accel_limits must be a \(min, max\) pair"),
-        ({"wheel_radius": 0.0}, r"wheel_radius must be finite and > 0"),
+        ({"wheel_radius": 0.0}, r"wheel_radius must be a finite number > 0, got 0.0$"),
     ],
 )
 def test_bad_speed_controller_settings(kwargs, message):

@@ -49,9 +49,9 @@ def test_travel_time_is_the_integral_of_ds_over_v(nodes, period, s0, s1):
     ("args", "message"),
     [
         (([0.0, 0.0], [10.0, 12.0]), r"s\[1\] = 0.0 m must be greater than s\[0\]"),
-        (([0.0, 1.0], [10.0, 0.0]), r"speed\[1\] = 0.0 m/s: expected finite and > 0"),
+        (([0.0, 1.0], [10.0, 0.0]), r"speed\[1\] \(m/s\) must be a finite number > 0, got 0.0$"),
         (([0.0, 1.0], [10.0]), "as many speeds as arc lengths"),
-        (([0.0, np.nan], [10.0, 12.0]), r"s\[1\] = nan is not finite"),
+        (([0.0, np.nan], [10.0, 12.0]), r"s\[1\] \(m\) must be a finite number, got nan$"),
     ],
 )
 def test_bad_profiles(args, message):
