@@ -22,7 +22,8 @@ import numpy as np
 from scipy.optimize import OptimizeResult
 
 from optimizer.evaluation import Decoder, Evaluator, Objective, Workers
-from optimizer.problem import BoundsLike, Problem, check_int, make_problem
+from optimizer.problem import BoundsLike, Problem, make_problem
+from optimizer.validation import check_int
 
 SeedLike = int | np.random.Generator | None
 Callback = Callable[[OptimizeResult], object]

@@ -34,6 +34,8 @@ from typing import ClassVar
 
 import numpy as np
 
+from optimizer.validation import check_int
+
 
 def _f1(z: np.ndarray) -> np.ndarray:
     return np.max(np.abs(z), axis=1)
@@ -116,8 +118,7 @@ class BenchmarkFunction:
 
     def __post_init__(self) -> None:
         _spec(self.name)
-        if isinstance(self.dim, bool) or not isinstance(self.dim, int) or self.dim < 1:
-            raise ValueError(f"dim must be a positive integer; got {self.dim!r}")
+        object.__setattr__(self, "dim", check_int("dim", self.dim, 1))
         offset = shift_vector(self.name, self.dim) if self.shifted else np.zeros(self.dim)
         object.__setattr__(self, "shift", offset)
 

@@ -36,7 +36,8 @@ from typing import Literal
 
 import numpy as np
 
-from optimizer.problem import Problem, check_int
+from optimizer.problem import Problem
+from optimizer.validation import check_int, check_real
 
 PRule = Literal["paper-prime", "paper", "standard"]
 P_RULES: tuple[str, ...] = ("paper-prime", "paper", "standard")
@@ -68,8 +69,7 @@ def good_point_set(n_points: int, dim: int, p: float) -> np.ndarray:
     """``n_points`` good points in the unit cube ``[0, 1)^dim`` for the given ``p``."""
     n_points = check_int("n_points", n_points, 1)
     dim = check_int("dim", dim, 1)
-    if not (np.isfinite(p) and p > 0):
-        raise ValueError(f"p must be a positive number; got {p}")
+    check_real("p", p, positive=True)
     j = np.arange(1, dim + 1)
     r = np.mod(2.0 * np.cos(2.0 * np.pi * j / p), 1.0)  # Eq. 22
     i = np.arange(1, n_points + 1)[:, None]

@@ -121,20 +121,3 @@ def _parse_integrality(integrality: object, dim: int) -> np.ndarray:
             raise ValueError(f"integrality must be booleans (or 0/1); got {arr.tolist()}")
         arr = arr.astype(bool)
     return arr.copy()
-
-
-def check_int(name: str, value: object, minimum: int) -> int:
-    """``value`` as an int ``>= minimum``, or a ValueError/TypeError naming it."""
-    if isinstance(value, bool) or not isinstance(value, int | np.integer):
-        raise TypeError(f"{name} must be an integer >= {minimum}; got {value!r}")
-    if value < minimum:
-        raise ValueError(f"{name} must be an integer >= {minimum}; got {value}")
-    return int(value)
-
-
-def check_fraction(name: str, value: float, *, low: float = 0.0, high: float = 1.0) -> float:
-    """``value`` as a float in ``(low, high]``, or a ValueError naming it."""
-    value = float(value)
-    if not (low < value <= high):
-        raise ValueError(f"{name} must be in ({low}, {high}]; got {value}")
-    return value

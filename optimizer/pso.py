@@ -14,7 +14,8 @@ from scipy.optimize import OptimizeResult
 
 from optimizer.driver import Callback, SeedLike, run
 from optimizer.evaluation import Decoder, Evaluator, Objective, Workers
-from optimizer.problem import BoundsLike, Problem, check_fraction
+from optimizer.problem import BoundsLike, Problem
+from optimizer.validation import check_fraction, check_real
 
 
 class ParticleSwarm:
@@ -27,10 +28,10 @@ class ParticleSwarm:
         c2: float = 2.0,
         v_max_fraction: float = 0.2,
     ) -> None:
-        for name, value in (("w_max", w_max), ("w_min", w_min), ("c1", c1), ("c2", c2)):
-            if not (np.isfinite(value) and value >= 0):
-                raise ValueError(f"{name} must be a non-negative number; got {value}")
-        self.w_max, self.w_min, self.c1, self.c2 = map(float, (w_max, w_min, c1, c2))
+        self.w_max, self.w_min, self.c1, self.c2 = (
+            check_real(name, value, nonnegative=True)
+            for name, value in (("w_max", w_max), ("w_min", w_min), ("c1", c1), ("c2", c2))
+        )
         self.v_max_fraction = check_fraction("v_max_fraction", v_max_fraction)
 
     def initialize(

@@ -35,7 +35,8 @@ from scipy.optimize import OptimizeResult
 from optimizer.driver import Callback, SeedLike, run
 from optimizer.evaluation import Decoder, Evaluator, Objective, Workers
 from optimizer.good_point_set import P_RULES, PRule, good_point_population
-from optimizer.problem import BoundsLike, Problem, check_fraction
+from optimizer.problem import BoundsLike, Problem
+from optimizer.validation import check_fraction, check_real
 
 Variant = Literal["interpreted", "paper"]
 VARIANTS: tuple[str, ...] = ("interpreted", "paper")
@@ -104,18 +105,15 @@ class SparrowSearch:
         good_point_shift: bool | None = None,
     ) -> None:
         self.producer_fraction = check_fraction("producer_fraction", producer_fraction)
-        self.vigilante_fraction = float(vigilante_fraction)
-        if not 0.0 <= self.vigilante_fraction <= 1.0:
-            raise ValueError(f"vigilante_fraction must be in [0, 1]; got {vigilante_fraction}")
-        self.safety_threshold = float(safety_threshold)
-        if not 0.0 <= self.safety_threshold <= 1.0:
-            raise ValueError(f"safety_threshold must be in [0, 1]; got {safety_threshold}")
+        self.vigilante_fraction = check_fraction(
+            "vigilante_fraction", vigilante_fraction, closed=True
+        )
+        self.safety_threshold = check_fraction("safety_threshold", safety_threshold, closed=True)
         if variant not in VARIANTS:
             raise ValueError(f"variant must be one of {VARIANTS}; got {variant!r}")
         if good_point_rule is not None and good_point_rule not in P_RULES:
             raise ValueError(f"good_point_rule must be one of {P_RULES}; got {good_point_rule!r}")
-        if not (np.isfinite(alpha_eps) and alpha_eps > 0):
-            raise ValueError(f"alpha_eps must be a positive number; got {alpha_eps}")
+        alpha_eps = check_real("alpha_eps", alpha_eps, positive=True)
         self.improved = improved
         self.variant = variant
         paper = variant == "paper"

@@ -27,13 +27,12 @@ from scipy.optimize import OptimizeResult
 from optimizer.driver import Callback, SeedLike, run
 from optimizer.evaluation import Decoder, Evaluator, Objective, Workers
 from optimizer.problem import BoundsLike, Problem
+from optimizer.validation import check_real
 
 
 class WhaleOptimization:
     def __init__(self, *, spiral_b: float = 1.0, partner_per_coordinate: bool = True) -> None:
-        if not np.isfinite(spiral_b):
-            raise ValueError(f"spiral_b must be a finite number; got {spiral_b}")
-        self.spiral_b = float(spiral_b)
+        self.spiral_b = check_real("spiral_b", spiral_b)
         self.partner_per_coordinate = bool(partner_per_coordinate)
 
     def initialize(

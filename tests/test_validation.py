@@ -1,0 +1,155 @@
+"""The number checks: controller.validation (also behind cosim.validators) and
+optimizer.validation, and the settings that use them."""
+
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from controller import MPCConfig, SpeedController, VehicleParams, make_maneuver
+from controller import validation as cv
+from controller.schedule import HorizonBand, HorizonSchedule
+from controller.speed_profile import SpeedProfile
+from cosim import validators
+from cosim.errors import ScenarioError
+from optimizer import validation as ov
+from optimizer.pso import ParticleSwarm
+from optimizer.sparrow import SparrowSearch
+from optimizer.woa import WhaleOptimization
+
+NOT_NUMBERS = [True, False, "1.5", None, [1.0]]
+NOT_FINITE = [math.nan, math.inf, -math.inf, np.float64("nan")]
+
+
+@pytest.mark.parametrize("check", [cv.check_real, ov.check_real])
+def test_real_accepts_numbers_and_numpy_scalars(check):
+    assert check("x", 3) == 3.0 and type(check("x", 3)) is float
+    assert check("x", np.float32(2.5), positive=True) == 2.5
+    assert check("x", 0.0, nonnegative=True) == 0.0 and check("x", -1e300) == -1e300
+
+
+@pytest.mark.parametrize("check", [cv.check_real, ov.check_real])
+@pytest.mark.parametrize("bad", NOT_NUMBERS)
+def test_real_refuses_what_is_not_a_number_with_a_type_error(check, bad):
+    with pytest.raises(TypeError) as exc:
+        check("gain", bad, positive=True)
+    text = str(exc.value)
+    assert text.startswith("gain must be a finite number > 0") and text.endswith(repr(bad))
+    assert "\n" not in text
+
+
+@pytest.mark.parametrize("check", [cv.check_real, ov.check_real])
+@pytest.mark.parametrize(
+    ("bad", "options", "expected"),
+    [
+        *((v, {}, "a finite number") for v in NOT_FINITE),
+        (0.0, {"positive": True}, "a finite number > 0"),
+        (-2.0, {"positive": True}, "a finite number > 0"),
+        (-1e-9, {"nonnegative": True}, "a finite number >= 0"),
+        (np.int64(0), {"positive": True}, "a finite number > 0"),
+    ],
+)
+def test_real_refuses_bad_values_with_a_value_error(check, bad, options, expected):
+    with pytest.raises(ValueError) as exc:
+        check("T", bad, **options)
+    shown = repr(int(bad)) if isinstance(bad, np.integer) else repr(float(bad))
+    assert str(exc.value) in (
+        f"T must be {expected}, got {shown}",
+        f"T must be {expected}; got {shown}",
+    )
+
+
+def test_controller_real_with_inf_allowed_still_refuses_nan():
+    assert cv.check_real("e_max", math.inf, positive=True, allow_inf=True) == math.inf
+    with pytest.raises(ValueError, match=r"^e_max must be a number > 0 \(inf allowed\), got nan$"):
+        cv.check_real("e_max", math.nan, positive=True, allow_inf=True)
+    with pytest.raises(ValueError, match=r"got -inf$"):
+        cv.check_real("e_max", -math.inf, positive=True, allow_inf=True)
+
+
+@pytest.mark.parametrize("check", [cv.check_int, ov.check_int])
+def test_int_accepts_numpy_integers_and_refuses_floats_bools_strings(check):
+    assert check("n", np.int64(3), minimum=1) == 3 and type(check("n", 3, minimum=1)) is int
+    for bad in (2.0, 2.5, True, "3", math.nan, None):
+        with pytest.raises(TypeError, match=r"^n must be an integer >= 1[,;] got "):
+            check("n", bad, minimum=1)
+    for bad in (0, -4, np.int32(0)):
+        with pytest.raises(ValueError, match=r"^n must be an integer >= 1[,;] got -?\d+$"):
+            check("n", bad, minimum=1)
+
+
+def test_custom_error_types_and_the_cosim_wrappers():
+    with pytest.raises(ScenarioError, match=r"^w must be a finite number >= 0, got 'a'$"):
+        cv.check_real("w", "a", nonnegative=True, error=ScenarioError, type_error=ScenarioError)
+    # cosim.validators raises its one error type for a wrong type and a bad value alike
+    for bad in (True, "1", math.nan, math.inf, -1.0, 0.0):
+        with pytest.raises(ScenarioError, match=r"^speed must be a finite number > 0, got "):
+            validators.check_real("speed", bad, positive=True, error=ScenarioError)
+    for bad in (True, 1.0, 0):
+        with pytest.raises(ScenarioError, match=r"^workers must be an integer >= 1, got "):
+            validators.check_int("workers", bad, error=ScenarioError)
+    assert validators.is_number is cv.is_real
+
+
+def test_fraction_interval_is_named():
+    assert ov.check_fraction("f", 1.0) == 1.0 and ov.check_fraction("f", 0.0, closed=True) == 0.0
+    with pytest.raises(ValueError, match=r"^f must be a number in \(0, 1\]; got 0.0$"):
+        ov.check_fraction("f", 0.0)
+    with pytest.raises(ValueError, match=r"^f must be a number in \[0, 1\]; got nan$"):
+        ov.check_fraction("f", math.nan, closed=True)
+    with pytest.raises(TypeError, match=r"^f must be a number in \(0, 1\]; got True$"):
+        ov.check_fraction("f", True)
+
+
+@pytest.mark.parametrize(
+    ("build", "error", "message"),
+    [
+        (lambda: MPCConfig(T=True), TypeError, "MPCConfig.T must be a finite number > 0, got True"),
+        (lambda: MPCConfig(eps_max=math.nan), ValueError, "MPCConfig.eps_max must be a number > 0"),
+        (lambda: VehicleParams(m="heavy"), ValueError,
+         "VehicleParams.m must be a finite number > 0, got 'heavy'"),
+        (lambda: VehicleParams(sf=math.inf), ValueError,
+         "VehicleParams.sf must be a finite number, got inf"),
+        (lambda: SpeedController("torque", kp=math.inf), ValueError,
+         "SpeedController kp must be a finite number >= 0, got inf"),
+        (lambda: SpeedController("speed", speed_limits=(0.0, "fast")), TypeError,
+         "SpeedController speed_limits[1] must be a number (inf allowed), got 'fast'"),
+        (lambda: SpeedProfile([0.0], [-3.0]), ValueError,
+         "speed profile speed[0] (m/s) must be a finite number > 0, got -3.0"),
+        (lambda: make_maneuver("lane_change", offset=math.nan), ValueError,
+         "offset must be a finite number, got nan"),
+        (lambda: make_maneuver("circle", radius=True), TypeError,
+         "radius must be a finite number > 0, got True"),
+        (lambda: HorizonSchedule((HorizonBand(None, None, 10, 3),), hysteresis_kmh="1"),
+         ValueError, "hysteresis_kmh must be a finite number >= 0, got '1'"),
+        (lambda: HorizonSchedule((HorizonBand(None, None, 10.0, 3),)), ValueError,
+         "np must be an integer >= 1, got 10.0"),
+        (lambda: SparrowSearch(vigilante_fraction=1.5), ValueError,
+         "vigilante_fraction must be a number in [0, 1]; got 1.5"),
+        (lambda: SparrowSearch(alpha_eps=0), ValueError,
+         "alpha_eps must be a finite number > 0; got 0"),
+        (lambda: ParticleSwarm(c1=-1.0), ValueError, "c1 must be a finite number >= 0; got -1.0"),
+        (lambda: WhaleOptimization(spiral_b="1"), TypeError,
+         "spiral_b must be a finite number; got '1'"),
+    ],
+)  # fmt: skip
+def test_settings_use_the_shared_checks(build, error, message):
+    with pytest.raises(error) as exc:
+        build()
+    assert message in str(exc.value) and "\n" not in str(exc.value)
+
+
+def test_the_packages_stay_independent():
+    """The optimizer imports nothing of the controller or the master, the controller nothing
+    of the master: each keeps its own checks."""
+    code = (
+        "import sys\n"
+        "import optimizer, optimizer.sparrow, optimizer.pso, optimizer.woa, optimizer.functions\n"
+        "assert not [m for m in sys.modules if m.split('.')[0] in ('controller', 'cosim')]\n"
+        "import controller, controller.schedule, controller.spline_path\n"
+        "assert not [m for m in sys.modules if m.split('.')[0] == 'cosim']\n"
+    )
+    subprocess.run([sys.executable, "-c", code], check=True, cwd=Path(__file__).parents[1])
