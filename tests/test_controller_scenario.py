@@ -55,7 +55,10 @@ def test_scenario_file_sets_actuator_delay_and_model_parameters(tmp_path):
     [
         ({"steering_delay_steps": -1}, "steering_delay_steps must be an integer >= 0, got -1"),
         ({"steering_delay_steps": 1.5}, "steering_delay_steps must be an integer >= 0, got 1.5"),
-        ({"controller": {"actuator_tau": -0.2}}, "actuator_tau must be a finite number >= 0, got -0.2"),
+        (
+            {"controller": {"actuator_tau": -0.2}},
+            "actuator_tau must be a finite number >= 0, got -0.2",
+        ),
         ({"controller": {"delay_steps": 0.5}}, "delay_steps must be an integer >= 0, got 0.5"),
         ({"controller": {"vehicle": {"mass": 1.0}}}, "unknown vehicle parameter(s) ['mass']"),
     ],
