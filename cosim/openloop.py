@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping as MappingType
 from collections.abc import Sequence
 from pathlib import Path
@@ -13,6 +12,7 @@ import pandas as pd
 from cosim.errors import ScenarioError
 from cosim.plant import OUTPUTS, FMUPlant, MappedPlant, load_mapping
 from cosim.plant.mapping import Mapping, effective_interface
+from cosim.validators import check_real
 
 
 def simulate_open_loop(
@@ -41,11 +41,9 @@ def simulate_open_loop(
     times = inputs["time"].to_numpy(dtype=float)
     if times.size == 0 or np.any(np.diff(times) < 0) or not np.all(np.isfinite(times)):
         raise ScenarioError("inputs.time must be finite, non-empty and increasing")
-    if not (step > 0 and math.isfinite(step)):
-        raise ScenarioError(f"step must be a positive number of seconds, got {step!r}")
-    duration = float(times[-1]) if duration is None else float(duration)
-    if not (duration > 0 and math.isfinite(duration)):
-        raise ScenarioError(f"duration must be positive, got {duration!r}")
+    step = check_real("step (s)", step, positive=True, error=ScenarioError)
+    duration = float(times[-1]) if duration is None else duration
+    duration = check_real("duration (s)", duration, positive=True, error=ScenarioError)
     steering = inputs["steering"].to_numpy(dtype=float)
     longitudinal = (
         inputs["longitudinal"].to_numpy(dtype=float) if "longitudinal" in inputs else None

@@ -26,7 +26,6 @@ multiply the nominal value: the scenario's ``plant_parameters`` or else the FMU'
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -35,6 +34,7 @@ from typing import Any
 from cosim.closedloop.scenario import Scenario
 from cosim.errors import ScenarioError
 from cosim.toml_file import read_toml_file
+from cosim.validators import check_real
 
 __all__ = [
     "DEFAULT_PARAMETERS",
@@ -48,7 +48,7 @@ __all__ = [
 
 EXAMPLE_FILE = Path(__file__).resolve().parent / "data" / "robustness.perturbations.toml"
 
-# key -> (plant quantity in [parameters], how it applies, lower bound, bound included)
+# key -> (plant quantity in [parameters], how it applies, lower bound (0), bound included)
 KEYS: dict[str, tuple[str | None, str, float, bool]] = {
     "mu": ("mu", "value", 0.0, False),
     "tau_steer": ("tau_steer", "value", 0.0, True),
@@ -129,15 +129,6 @@ class PerturbationSet:
         return [(p, p.apply(base, nominal, self.parameters)) for p in self.perturbations]
 
 
-def _number(value: Any, where: str, lower: float, inclusive: bool) -> float:
-    expected = f"a finite number {'>=' if inclusive else '>'} {lower:g}"
-    if isinstance(value, bool) or not isinstance(value, int | float):
-        raise ScenarioError(f"{where} must be {expected}, got {value!r}")
-    if not math.isfinite(value) or value < lower or (value == lower and not inclusive):
-        raise ScenarioError(f"{where} must be {expected}, got {value!r}")
-    return float(value)
-
-
 def _perturbation(entry: Any, index: int, source: str) -> Perturbation:
     where = f"{source}: perturbation {index + 1}"
     if not isinstance(entry, dict):
@@ -152,7 +143,13 @@ def _perturbation(entry: Any, index: int, source: str) -> Perturbation:
             f"name, {', '.join(KEYS)}"
         )
     values = {
-        key: _number(entry[key], f"{where} ({name!r}): {key}", KEYS[key][2], KEYS[key][3])
+        key: check_real(
+            f"{where} ({name!r}): {key}",
+            entry[key],
+            error=ScenarioError,
+            nonnegative=KEYS[key][3],
+            positive=not KEYS[key][3],
+        )
         for key in KEYS
         if key in entry
     }

@@ -164,7 +164,8 @@ def test_bad_speed_profile_tables(table, message):
 
 
 def test_path_smoothing_must_be_non_negative():
-    with pytest.raises(ScenarioError, match="path_smoothing must be finite and >= 0"):
+    expected = r"^path_smoothing \(m\) must be a finite number >= 0, got -0.1$"
+    with pytest.raises(ScenarioError, match=expected):
         build_scenario(path="circuit", path_smoothing=-0.1)
 
 

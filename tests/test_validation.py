@@ -144,11 +144,16 @@ def test_settings_use_the_shared_checks(build, error, message):
 
 def test_the_packages_stay_independent():
     """The optimizer imports nothing of the controller or the master, the controller nothing
-    of the master: each keeps its own checks."""
+    of the master: each keeps its own checks; the master's are light (no QP solver)."""
     code = (
         "import sys\n"
+        "import cosim.validators\n"
+        "heavy = ('osqp', 'daqp', 'scipy', 'controller.config')\n"
+        "assert not [m for m in heavy if m in sys.modules]\n"
+        "ours = ('controller', 'cosim')\n"
+        "[sys.modules.pop(m) for m in list(sys.modules) if m.split('.')[0] in ours]\n"
         "import optimizer, optimizer.sparrow, optimizer.pso, optimizer.woa, optimizer.functions\n"
-        "assert not [m for m in sys.modules if m.split('.')[0] in ('controller', 'cosim')]\n"
+        "assert not [m for m in sys.modules if m.split('.')[0] in ours]\n"
         "import controller, controller.schedule, controller.spline_path\n"
         "assert not [m for m in sys.modules if m.split('.')[0] == 'cosim']\n"
     )

@@ -26,6 +26,7 @@ from controller.speed_profile import SpeedProfile
 from controller.spline_path import WaypointPath, smooth_waypoints
 from controller.waypoints import read_waypoints
 from cosim.errors import ScenarioError
+from cosim.validators import check_real
 
 if TYPE_CHECKING:
     from cosim.closedloop.scenario import Scenario
@@ -84,10 +85,10 @@ def speed_profile_from_table(table: Any, period: float | None = None) -> SpeedPr
         values = table[key]
         if not isinstance(values, list | tuple) or not values:
             raise ScenarioError(f"speed_profile.{key} must be a non-empty list, got {values!r}")
-        for i, v in enumerate(values):
-            if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
-                raise ScenarioError(f"speed_profile.{key}[{i}] must be a finite number, got {v!r}")
-        lists[key] = [float(v) for v in values]
+        lists[key] = [
+            check_real(f"speed_profile.{key}[{i}]", v, error=ScenarioError)
+            for i, v in enumerate(values)
+        ]
     s, kmh = lists["s"], lists["speed"]
     if len(s) != len(kmh):
         raise ScenarioError(
@@ -151,11 +152,7 @@ def check_reference_settings(scenario: Scenario) -> None:
             f"omitted or {PATH_MANEUVER!r}) or a maneuver, got maneuver {scenario.maneuver!r} "
             f"and path {scenario.path!r}"
         )
-    smoothing = scenario.path_smoothing
-    if isinstance(smoothing, bool) or not isinstance(smoothing, int | float):
-        raise ScenarioError(f"path_smoothing must be a number (m), got {smoothing!r}")
-    if not (math.isfinite(smoothing) and smoothing >= 0):
-        raise ScenarioError(f"path_smoothing must be finite and >= 0 (m), got {smoothing!r}")
+    check_real("path_smoothing (m)", scenario.path_smoothing, nonnegative=True, error=ScenarioError)
     if scenario.speed_profile is not None:
         speed_profile_from_table(scenario.speed_profile)
     if scenario.path is not None:

@@ -17,6 +17,7 @@ from cosim.errors import FMUError
 from cosim.plant.checks import parameter_defaults, plant_problems, raise_first
 from cosim.plant.fmu_plant import FMUPlant
 from cosim.plant.mapping import EXTRA_OUTPUTS, Mapping
+from cosim.validators import check_real
 
 OUTPUTS = ("X", "Y", "psi", "vx", "vy", "r", "ay")
 
@@ -67,8 +68,7 @@ class MappedPlant:
         start_values: MappingType[str, float] | None = None,
     ) -> np.ndarray:
         """Initialise the plant at ``speed_mps`` (m/s); return the first canonical outputs."""
-        if not math.isfinite(speed_mps):
-            raise FMUError(f"initial speed must be finite (m/s), got {speed_mps!r}")
+        check_real("initial speed (m/s)", speed_mps, error=FMUError)
         parameters = dict(parameters or {})
         raise_first(
             plant_problems(

@@ -45,6 +45,7 @@ from typing import Any
 
 from cosim.errors import MappingError
 from cosim.toml_file import read_toml_file
+from cosim.validators import check_real, is_number
 
 INPUTS = ("steering", "longitudinal")
 REQUIRED_OUTPUTS = ("X", "Y", "psi")
@@ -109,10 +110,6 @@ def expression_names(expr: str) -> list[str]:
     return [n.id for n in ast.walk(ast.parse(expr, mode="eval")) if isinstance(n, ast.Name)]
 
 
-def _is_number(value: Any) -> bool:
-    return isinstance(value, int | float) and not isinstance(value, bool)
-
-
 def _signal(entry: Any, where: str) -> Signal:
     if isinstance(entry, str):
         return Signal(entry)
@@ -124,8 +121,7 @@ def _signal(entry: Any, where: str) -> Signal:
     scale = entry.get("scale", 1.0)
     offset = entry.get("offset", 0.0)
     for key, value in (("scale", scale), ("offset", offset)):
-        if not _is_number(value) or not math.isfinite(value):
-            raise MappingError(f"{where}.{key} must be a finite number, got {value!r}")
+        check_real(f"{where}.{key}", value, error=MappingError)
     if scale == 0:
         raise MappingError(f"{where}.scale must not be zero")
     optional = entry.get("optional", False)
@@ -183,14 +179,10 @@ def mapping_from_dict(data: dict[str, Any], source: str = "<dict>") -> Mapping:
     outputs = {k: _signal(v, f"{source}: outputs.{k}") for k, v in raw_outputs.items()}
     parameters = {}
     for name, value in data.get("parameters", {}).items():
-        if not _is_number(value) or not math.isfinite(value):
-            raise MappingError(
-                f"{source}: parameters.{name} must be a finite number, got {value!r}"
-            )
-        parameters[name] = float(value)
+        parameters[name] = check_real(f"{source}: parameters.{name}", value, error=MappingError)
     initial_speed = {}
     for name, expr in data.get("initial_speed", {}).items():
-        if _is_number(expr):
+        if is_number(expr):
             expr = f"{expr} * v"
         if not isinstance(expr, str):
             raise MappingError(f"{source}: initial_speed.{name} must be an expression in v")

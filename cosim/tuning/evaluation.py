@@ -30,6 +30,7 @@ from typing import Any
 import numpy as np
 
 from cosim.tuning.errors import TuningInputError
+from cosim.validators import check_real
 
 DEFAULT_PENALTY_BASE = 1e6
 
@@ -58,10 +59,7 @@ class Penalty:
     base: float = DEFAULT_PENALTY_BASE
 
     def __post_init__(self) -> None:
-        if not (math.isfinite(self.base) and self.base > 0):
-            raise TuningInputError(
-                f"penalty base must be a positive finite number, got {self.base!r}"
-            )
+        check_real("penalty base", self.base, positive=True, error=TuningInputError)
 
     def __call__(self, progress: float | None = None) -> float:
         """Penalty fitness of a failed run that reached ``progress`` (0..1, None = unknown)."""
@@ -123,8 +121,7 @@ def combine(
         raise TuningInputError(
             f"combine mode must be one of {', '.join(COMBINE_MODES)}, got {mode!r}"
         )
-    if isinstance(k, bool) or not isinstance(k, int | float) or not (math.isfinite(k) and k >= 0):
-        raise TuningInputError(f"combine k must be a finite number >= 0, got {k!r}")
+    check_real("combine k", k, nonnegative=True, error=TuningInputError)
     if not evaluations:
         raise TuningInputError("combine needs at least one scenario evaluation, got none")
     penalty = penalty or Penalty()
