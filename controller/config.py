@@ -213,17 +213,10 @@ class MPCConfig:
 
 
 def _check_int(name: str, value: object, minimum: int) -> int:
+    """:func:`controller.validation.check_int` naming the setting ``MPCConfig.<name>``."""
     return check_int(f"MPCConfig.{name}", value, minimum=minimum)
 
 
-def _check_real(
-    name: str,
-    value: object,
-    *,
-    positive: bool = False,
-    nonnegative: bool = False,
-    allow_inf: bool = False,
-) -> float:
-    return check_real(
-        f"MPCConfig.{name}", value, positive=positive, nonnegative=nonnegative, allow_inf=allow_inf
-    )
+def _check_real(name: str, value: object, **bounds: bool) -> float:
+    """:func:`controller.validation.check_real` naming the setting ``MPCConfig.<name>``."""
+    return check_real(f"MPCConfig.{name}", value, **bounds)
