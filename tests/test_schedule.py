@@ -25,6 +25,9 @@ def test_tuned_speeds_give_bands_midway_with_open_outer_bands(tmp_path) -> None:
         (10, 3, 36.0), (14, 4, 54.0), (20, 5, 72.0), (30, 6, 90.0),
     ]  # fmt: skip
     assert load_schedule(write_schedule(schedule, tmp_path / "s.toml")) == schedule
+    text = (tmp_path / "s.toml").read_text()  # the file keeps its keys, in km/h
+    assert "speed_max = 45.0" in text and "tuned_speed = 36.0" in text
+    assert "speed_min_kmh" not in text
 
 
 def test_band_choice_has_hysteresis_at_the_edges() -> None:
