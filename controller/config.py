@@ -12,10 +12,18 @@ import osqp
 from controller.discretize import DISCRETIZATIONS
 from controller.params import VehicleParams
 
-__all__ = ["MPCConfig", "OSQP_SETTING_NAMES", "OUTPUT_MODES", "PAPER_DELTA_MAX", "QP_SOLVERS"]
+__all__ = [
+    "KERNELS",
+    "MPCConfig",
+    "OSQP_SETTING_NAMES",
+    "OUTPUT_MODES",
+    "PAPER_DELTA_MAX",
+    "QP_SOLVERS",
+]
 
 OUTPUT_MODES = ("path", "paper")
 QP_SOLVERS = ("daqp", "osqp")
+KERNELS = ("auto", "native", "python")
 PAPER_DELTA_MAX = math.radians(2.5)  # Eq. 14
 OSQP_SETTING_NAMES = frozenset(
     name for name in dir(osqp.OSQP().ext.OSQPSettings) if not name.startswith("_")
@@ -56,6 +64,11 @@ class MPCConfig:
             with the commands already sent.
         qp_solver: ``"daqp"`` (dense active-set, exact, default: fastest measured) or
             ``"osqp"`` (ADMM, the design card's solver).
+        kernel: who computes a step's QP data from the sampled reference (linearise,
+            discretise, condense, cost, bounds): ``"native"`` (the C kernel of
+            :mod:`controller.native_kernel`, compiled at first use), ``"python"`` (NumPy, the
+            reference) or ``"auto"`` (native where a C compiler is found, else NumPy). Both
+            give the same QPs to rounding.
         v_min: smallest xdot used for the linearisation [m/s] (the model is singular at 0).
         eps_abs, eps_rel: OSQP tolerances (``eps_abs`` is also DAQP's primal tolerance).
         max_iter: OSQP iteration cap per step. 10000 because a few steps with saturated steering
@@ -92,6 +105,7 @@ class MPCConfig:
     actuator_tau: float = 0.0
     delay_steps: int = 0
     qp_solver: str = "daqp"
+    kernel: str = "auto"
     v_min: float = 1.0
     eps_abs: float = 1e-6
     eps_rel: float = 1e-7
@@ -145,6 +159,8 @@ class MPCConfig:
             raise ValueError(
                 f"MPCConfig.qp_solver must be one of {QP_SOLVERS}, got {self.qp_solver!r}"
             )
+        if self.kernel not in KERNELS:
+            raise ValueError(f"MPCConfig.kernel must be one of {KERNELS}, got {self.kernel!r}")
         put("v_min", _check_real("v_min", self.v_min, positive=True))
         put("eps_abs", _check_real("eps_abs", self.eps_abs, positive=True))
         put("eps_rel", _check_real("eps_rel", self.eps_rel, nonnegative=True))

@@ -28,6 +28,7 @@ import numpy as np
 
 from controller.actuator import actuator_pole, discrete_model
 from controller.config import MPCConfig
+from controller.native_kernel import NativeKernel, load_library, unavailable_reason
 from controller.paths import ReferencePath, wrap_angle
 from controller.prediction import Condenser
 from controller.qp import CondensedQP, QPResult
@@ -124,6 +125,11 @@ class LTVMPC:
         for c in range(len(self._soft)):
             up, lo = qp.soft_rows(c)
             self._lower[up], self._upper[lo] = -np.inf, np.inf
+        # the native kernel's inputs: x (6), wheel, acting, u_prev, commands in flight; reference
+        self._in, self._ref = np.zeros(9 + cfg.delay_steps), np.zeros((np_, 4))
+        self._native = _native_kernel(self)
+        self.kernel = "python" if self._native is None else "native"
+        self._build = self._build_python if self._native is None else self._build_native
         self.reset()
 
     # ------------------------------------------------------------------ state
@@ -140,7 +146,7 @@ class LTVMPC:
         self._plan_pos = 0
         self._x_warm: np.ndarray | None = None
         self._s_last: float | None = None
-        self._last: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
+        self._last: tuple[np.ndarray, np.ndarray] | None = None  # plan, reference rows
 
     def take_over(self, other: LTVMPC) -> None:
         """Continue from ``other``'s last applied command, commands in flight, actuator state
@@ -179,7 +185,9 @@ class LTVMPC:
         ``[phi_ref, Y_ref]`` (paper mode). Computed on demand, not on the hot path."""
         if self._last is None:
             raise RuntimeError("prediction() needs a step first")
-        plan, phi_ref, ref_lat = self._last
+        plan, table = self._last
+        phi_ref = table[:, 2]
+        ref_lat = table[:, 1] if self.config.output_mode == "paper" else np.zeros(table.shape[0])
         predicted = np.column_stack(
             (
                 self._th_phi @ plan + self._e_phi + phi_ref,
@@ -214,8 +222,9 @@ class LTVMPC:
         """
         t_start = time.perf_counter()
         x, s0, u_prev, wheel = self._inputs(state, path, s0, delta_prev, delta_wheel)
-        self._condense(x, path, s0, u_prev, wheel)
-        scale = self._cost_and_bounds(u_prev)
+        table = path.sample_table(s0 + x[1] * self._t_ref)  # true speed, before v_min
+        self._last = (self._plan, table)
+        scale = self._build(x, table, u_prev, wheel)
         res = self._qp.solve(
             self._h, 2.0 * self.config.rho * scale, self._f, self._thetas, self._lower,
             self._upper, self._x_warm,
@@ -253,12 +262,30 @@ class LTVMPC:
             wheel = self._sent[0] if self._sent else u_prev
         return x, s0, u_prev, wheel
 
-    def _condense(
-        self, x: np.ndarray, path: ReferencePath, s0: float, u_prev: float, wheel: float
-    ) -> None:
-        """First half: reference, linearisation, delay prediction, condensed outputs."""
+    def _build_native(
+        self, x: np.ndarray, table: np.ndarray, u_prev: float, wheel: float
+    ) -> float:
+        """:meth:`_build_python` in C (:mod:`controller.native_kernel`): the same buffers
+        filled, the scale returned."""
+        buf = self._in
+        buf[:6] = x
+        buf[6], buf[7], buf[8] = wheel, self._sent[0] if self._sent else u_prev, u_prev
+        if self._sent:
+            buf[9:] = self._sent
+        self._ref[:] = table
+        return self._native.run()
+
+    def _build_python(
+        self, x: np.ndarray, table: np.ndarray, u_prev: float, wheel: float
+    ) -> float:
+        """The QP data of this step (NumPy, the reference): condensed outputs, then cost and
+        bounds; returns the cost scale."""
+        self._condense(x, table, u_prev, wheel)
+        return self._cost_and_bounds(u_prev)
+
+    def _condense(self, x: np.ndarray, table: np.ndarray, u_prev: float, wheel: float) -> None:
+        """Linearisation, delay prediction, condensed outputs and their free errors."""
         cfg = self.config
-        table = path.sample_table(s0 + x[1] * self._t_ref)  # true speed, before v_min
         xr, yr, phi_ref = table[:, 0], table[:, 1], table[:, 2]
         x[_PHI] = phi_ref[0] + wrap_angle(x[_PHI] - phi_ref[0])  # the reference's branch
         x[1] = max(x[1], cfg.v_min)
@@ -282,12 +309,9 @@ class LTVMPC:
             th_lat -= tmp
             np.multiply(cos_r, free[:, _Y] - yr, out=self._e_lat)
             self._e_lat -= sin_r * (free[:, _X] - xr)
-            ref_lat = np.zeros(cfg.np)
         else:
             cond.theta(_Y, th_lat)
             np.subtract(free[:, _Y], yr, out=self._e_lat)
-            ref_lat = yr
-        self._last = (self._plan, phi_ref, ref_lat)
 
     def _cost_and_bounds(self, u_prev: float) -> float:
         """Cost (Eq. 17-18, scaled by 1/max diag H: same minimiser) and this step's bounds;
@@ -335,7 +359,7 @@ class LTVMPC:
         self._plan, self._plan_pos = plan, 1
         if self._qp.solver == "osqp":  # DAQP starts cold: no warm start to build
             self._x_warm = np.concatenate((plan[1:], [0.0], [slack]))
-        self._last = (plan, *self._last[1:])
+        self._last = (plan, self._last[1])
         # apply within the hard bounds (the solvers meet them only to their tolerance)
         du = min(max(float(plan[0]), -cfg.ddelta_max), cfg.ddelta_max)
         delta = u_prev + du
@@ -361,6 +385,24 @@ class LTVMPC:
             s0=s0,
             plan=plan,
         )
+
+
+def _native_kernel(mpc: LTVMPC) -> NativeKernel | None:
+    """The C kernel bound to ``mpc``'s buffers as ``config.kernel`` asks, or ``None`` for
+    NumPy; ``"native"`` without a usable C compiler raises."""
+    cfg = mpc.config
+    if cfg.kernel == "python":
+        return None
+    lib = load_library()
+    if lib is None:
+        if cfg.kernel == "native":
+            raise RuntimeError(f"kernel 'native' cannot be used: {unavailable_reason()}")
+        return None
+    qp = mpc._qp
+    buffers = {"inputs": mpc._in, "ref": mpc._ref, "th": mpc._th, "e": mpc._e, "h": mpc._h,
+               "f": mpc._f, "lower": mpc._lower, "upper": mpc._upper}  # fmt: skip
+    rows = (qp.rows_angle.start, qp.row_eps, qp.row_soft)
+    return NativeKernel(lib, cfg, mpc._soft, rows, buffers)
 
 
 def _solver_settings(cfg: MPCConfig) -> dict[str, object]:

@@ -22,7 +22,6 @@ from __future__ import annotations
 import ctypes
 import hashlib
 import os
-import shutil
 import subprocess
 import sys
 import tempfile
@@ -32,6 +31,8 @@ from typing import Any
 
 import numpy as np
 
+from controller.cbuild import cache_dir
+from controller.cbuild import find_compiler as _compiler
 from cosim.errors import FMUError
 
 INTEGRATORS = ("auto", "native", "python")
@@ -57,19 +58,6 @@ def _sundials_paths() -> list[Path]:
     from fmpy.sundials import libraries
 
     return [libraries.library_dir / f"{name}{sharedLibraryExtension}" for name in _LINKED]
-
-
-def cache_dir() -> Path:
-    """Per-user directory for compiled shims (``$XDG_CACHE_HOME`` or ``~/.cache``)."""
-    base = os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache"
-    return Path(base) / "mpc-cosim" / "native"
-
-
-def _compiler() -> str | None:
-    for name in (os.environ.get("CC"), "cc", "gcc", "clang"):
-        if name and shutil.which(name):
-            return name
-    return None
 
 
 def _build() -> Path:
