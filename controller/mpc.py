@@ -262,9 +262,7 @@ class LTVMPC:
             wheel = self._sent[0] if self._sent else u_prev
         return x, s0, u_prev, wheel
 
-    def _build_native(
-        self, x: np.ndarray, table: np.ndarray, u_prev: float, wheel: float
-    ) -> float:
+    def _build_native(self, x: np.ndarray, table: np.ndarray, u_prev: float, wheel: float) -> float:
         """:meth:`_build_python` in C (:mod:`controller.native_kernel`): the same buffers
         filled, the scale returned."""
         buf = self._in
@@ -275,9 +273,7 @@ class LTVMPC:
         self._ref[:] = table
         return self._native.run()
 
-    def _build_python(
-        self, x: np.ndarray, table: np.ndarray, u_prev: float, wheel: float
-    ) -> float:
+    def _build_python(self, x: np.ndarray, table: np.ndarray, u_prev: float, wheel: float) -> float:
         """The QP data of this step (NumPy, the reference): condensed outputs, then cost and
         bounds; returns the cost scale."""
         self._condense(x, table, u_prev, wheel)

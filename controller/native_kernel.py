@@ -24,7 +24,7 @@ import numpy as np
 
 from controller.cbuild import build_shared
 
-__all__ = ["NativeKernel", "load_library", "unavailable_reason"]
+__all__ = ["NativeKernel", "NativePath", "load_library", "unavailable_reason"]
 
 SOURCE = Path(__file__).with_name("native") / "mpc_kernel.c"
 # -ffp-contract=off: no fused multiply-add, so that the kernel rounds as NumPy does
@@ -52,6 +52,18 @@ class _Kernel(ctypes.Structure):
     ]  # fmt: skip
 
 
+class _PathData(ctypes.Structure):
+    """Mirror of ``path_data`` in the C source."""
+
+    _fields_ = [
+        *((name, _DP) for name in ("s", "table", "dir", "seg")),
+        ("length", c_double),
+        ("turn", c_double),
+        ("nseg", c_int),
+        ("closed", c_int),
+    ]
+
+
 def load_library() -> ctypes.CDLL | None:
     """The compiled kernel, or ``None`` (see :func:`unavailable_reason`)."""
     global _library, _unavailable
@@ -65,8 +77,13 @@ def load_library() -> ctypes.CDLL | None:
     except OSError as exc:
         _unavailable = str(exc).splitlines()[0]
         return None
-    lib.mpc_kernel_run.argtypes = [ctypes.c_void_p]
+    vp = ctypes.c_void_p
+    lib.mpc_kernel_run.argtypes = [vp]
     lib.mpc_kernel_run.restype = c_double
+    lib.path_sample.argtypes = [vp, vp, c_int, vp]
+    lib.path_sample.restype = None
+    lib.path_closest.argtypes = [vp, c_int, c_int, c_double, c_double]
+    lib.path_closest.restype = c_int
     _library = lib
     return lib
 
@@ -133,3 +150,55 @@ class NativeKernel:
         """One step on the current ``inputs`` and ``ref``; returns the cost scale
         (1 / max diag of the unscaled H)."""
         return self._run(self._arg)
+
+
+class NativePath:
+    """The C sampling and segment search bound to one path's node arrays.
+
+    Args:
+        lib: the library from :func:`load_library`.
+        s, table, direction, seg: the path's node arc lengths (nseg + 1), node rows
+            ``[X, Y, phi, kappa]`` (nseg + 1, 4), unit segment directions (nseg, 2) and segment
+            lengths (nseg); kept referenced, not copied.
+        length, turn: arc length [m] and heading gain per lap [rad] (closed paths).
+        closed: the path is periodic.
+    """
+
+    def __init__(
+        self,
+        lib: ctypes.CDLL,
+        s: np.ndarray,
+        table: np.ndarray,
+        direction: np.ndarray,
+        seg: np.ndarray,
+        length: float,
+        turn: float,
+        closed: bool,
+    ) -> None:
+        self._arrays = (s, table, direction, seg)  # keep them alive as long as the pointers
+        d = self._struct = _PathData()
+        d.s, d.table, d.dir, d.seg = (_ptr(a) for a in self._arrays)
+        d.length, d.turn, d.nseg, d.closed = length, turn, seg.size, closed
+        self._arg = ctypes.addressof(d)
+        self._sample, self._closest = lib.path_sample, lib.path_closest
+        self._reserve(64)
+
+    def _reserve(self, size: int) -> None:
+        """Scratch buffers for ``size`` points, their addresses taken once (asking an array
+        for its address costs more than the C call)."""
+        self._s_buf, self._out_buf = np.zeros(size), np.zeros((size, 4))
+        self._s_addr, self._out_addr = self._s_buf.ctypes.data, self._out_buf.ctypes.data
+
+    def sample(self, s: np.ndarray) -> np.ndarray:
+        """New array of rows ``[X, Y, phi, kappa]`` at the 1-D arc lengths ``s``."""
+        n = s.size
+        if n > self._s_buf.size:
+            self._reserve(2 * n)
+        self._s_buf[:n] = s
+        self._sample(self._arg, self._s_addr, n, self._out_addr)
+        return self._out_buf[:n].copy()
+
+    def closest(self, first: int, count: int, X: float, Y: float) -> int:
+        """Position in the window of ``count`` segments from ``first`` (modulo the segment
+        count for a closed path) of the segment closest to ``(X, Y)`` [m]."""
+        return self._closest(self._arg, first, count, X, Y)

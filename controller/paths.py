@@ -13,10 +13,13 @@ the heading error ``yaw - phi_ref`` is wrapped to (-pi, pi].
 
 from __future__ import annotations
 
+import bisect
 import math
 from typing import NamedTuple
 
 import numpy as np
+
+from controller.native_kernel import NativePath, load_library
 
 __all__ = ["Projection", "ReferencePath", "wrap_angle"]
 
@@ -117,6 +120,24 @@ class ReferencePath:
         self._length = float(s_nodes[-1])
         self._turn = float(h_nodes[-1] - h_nodes[0]) if closed else 0.0
         self._ds_mean = self._length / seg.size
+        self._s_list = s_nodes.tolist()  # for bisect: a scalar search without NumPy calls
+        self._native: NativePath | None | bool = False  # False: not bound yet
+
+    def __getstate__(self) -> dict:
+        state = self.__dict__.copy()
+        state["_native"] = False  # the C binding holds pointers: bound again where unpickled
+        return state
+
+    def _native_path(self) -> NativePath | None:
+        """The C sampling and segment search on this path's arrays (bound at first use), or
+        ``None`` without the native library (then NumPy does the same)."""
+        if self._native is False:
+            lib = load_library()
+            self._native = None if lib is None else NativePath(
+                lib, self._s, self._table, self._dir, self._seg, self._length, self._turn,
+                self.closed,
+            )  # fmt: skip
+        return self._native
 
     # ------------------------------------------------------------------ properties
     @property
@@ -155,6 +176,11 @@ class ReferencePath:
         self, s: float | np.ndarray
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Return ``(X, Y, phi, kappa)`` at arc length(s) ``s`` (arrays shaped like ``s``)."""
+        if isinstance(s, float | int):  # one point (every control step): 0-d arrays
+            if not math.isfinite(s):
+                raise ValueError("sample(): arc lengths must be finite")
+            row = self.sample_table(np.array((s,), dtype=float))[0]
+            return row[0, ...], row[1, ...], row[2, ...], row[3, ...]
         s = np.asarray(s, dtype=float)
         if not np.isfinite(s).all():
             raise ValueError("sample(): arc lengths must be finite")
@@ -163,6 +189,9 @@ class ReferencePath:
 
     def sample_table(self, s: np.ndarray) -> np.ndarray:
         """Rows ``[X, Y, phi, kappa]`` at the finite 1-D arc lengths ``s`` (no checks)."""
+        native = self._native_path()
+        if native is not None:
+            return native.sample(s)
         if self.closed:
             laps = np.floor(s / self._length)
             out = self._interp(s - laps * self._length)
@@ -215,20 +244,18 @@ class ReferencePath:
             half = int(math.ceil(self.window / self._ds_mean)) + 1
             if 2 * half + 1 < nseg:
                 s_loc = s_hint % self._length if self.closed else s_hint
-                centre = int(np.searchsorted(self._s, s_loc, side="right")) - 1
+                centre = bisect.bisect_right(self._s_list, s_loc) - 1
                 if self.closed:
-                    sel = np.mod(np.arange(centre - half, centre + half + 1), nseg)
-                    first, count, lo_open, hi_open = int(sel[0]), sel.size, True, True
+                    first, count, lo_open, hi_open = (centre - half) % nseg, 2 * half + 1, 1, 1
                 else:
                     lo, hi = max(centre - half, 0), min(centre + half + 1, nseg)
-                    sel, first, count = slice(lo, hi), lo, hi - lo
-                    lo_open, hi_open = lo > 0, hi < nseg
+                    first, count, lo_open, hi_open = lo, hi - lo, lo > 0, hi < nseg
                 if count > 0:
-                    pos = self._closest_on(sel, X, Y)
+                    pos = self._closest(first, count, X, Y)
                     if not ((pos == 0 and lo_open) or (pos == count - 1 and hi_open)):
-                        best = int(sel[pos]) if self.closed else first + pos
+                        best = (first + pos) % nseg
         if best is None:
-            best = self._closest_on(slice(0, nseg), X, Y)
+            best = self._closest(0, nseg, X, Y)
         s, lat = self._along_across(best, X, Y)
         if self.closed:
             s %= self._length
@@ -239,6 +266,16 @@ class ReferencePath:
         else:
             heading_error = float(wrap_angle(float(yaw) - float(self.sample(s)[2])))
         return Projection(float(s), float(lat), heading_error)
+
+    def _closest(self, first: int, count: int, X: float, Y: float) -> int:
+        """Position within the window of ``count`` segments from ``first`` (modulo the
+        segment count on a closed path) of the segment closest to the point."""
+        native = self._native_path()
+        if native is not None:
+            return native.closest(first, count, X, Y)
+        if self.closed:
+            return self._closest_on(np.arange(first, first + count) % self._seg.size, X, Y)
+        return self._closest_on(slice(first, first + count), X, Y)
 
     def _closest_on(self, sel: slice | np.ndarray, X: float, Y: float) -> int:
         """Position within ``sel`` of the segment closest to the point."""

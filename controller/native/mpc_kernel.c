@@ -313,3 +313,78 @@ double mpc_kernel_run(const mpc_kernel *k) {
     k->upper[k->row_eps] = k->eps_max > eps_ub ? k->eps_max : eps_ub;
     return scale;
 }
+
+/* ------------------------------------------------------------------ reference paths
+ * ReferencePath.sample_table and the segment search of ReferencePath.project
+ * (controller/paths.py), the same operations in the same order as the NumPy code. */
+typedef struct {
+    const double *s;     /* nseg + 1 node arc lengths */
+    const double *table; /* nseg + 1 rows [X, Y, phi, kappa] */
+    const double *dir;   /* nseg rows: unit direction */
+    const double *seg;   /* nseg segment lengths */
+    double length, turn;
+    int nseg, closed;
+} path_data;
+
+/* linear interpolation of the node table, clamped to the first/last segment */
+static void path_interp(const path_data *p, double s, double *out) {
+    int lo = 0, hi = p->nseg + 1; /* first node with s_node > s, as searchsorted right */
+    while (lo < hi) {
+        int mid = (lo + hi) / 2;
+        if (p->s[mid] <= s) lo = mid + 1; else hi = mid;
+    }
+    int i = lo - 1;
+    if (i > p->nseg - 1) i = p->nseg - 1;
+    if (i < 0) i = 0;
+    double ds = s - p->s[i];
+    if (ds < 0.0) ds = 0.0;
+    if (ds > p->seg[i]) ds = p->seg[i];
+    double w = ds / p->seg[i];
+    const double *t0 = p->table + 4 * i, *t1 = t0 + 4;
+    for (int c = 0; c < 4; c++) out[c] = t0[c] + w * (t1[c] - t0[c]);
+}
+
+void path_sample(const path_data *p, const double *s, int n, double *out) {
+    for (int k = 0; k < n; k++) {
+        double *o = out + 4 * k, sk = s[k];
+        if (p->closed) {
+            double laps = floor(sk / p->length);
+            path_interp(p, sk - laps * p->length, o);
+            o[2] += laps * p->turn;
+            continue;
+        }
+        path_interp(p, sk, o);
+        if (sk < 0.0 || sk > p->length) { /* straight extension along the end heading */
+            const double *node = p->table + (sk < 0.0 ? 0 : 4 * p->nseg);
+            double ds = sk < 0.0 ? sk : sk - p->length;
+            o[0] = node[0] + ds * cos(node[2]);
+            o[1] = node[1] + ds * sin(node[2]);
+            o[2] = node[2];
+            o[3] = 0.0;
+        }
+    }
+}
+
+/* position in the window [first, first + count) (modulo nseg for a closed path) of the
+ * segment closest to (X, Y); the first of equally close ones */
+int path_closest(const path_data *p, int first, int count, double X, double Y) {
+    int best = 0;
+    double best_d = INFINITY;
+    for (int pos = 0; pos < count; pos++) {
+        int i = (first + pos) % p->nseg;
+        const double *u = p->dir + 2 * i;
+        double dx = X - p->table[4 * i], dy = Y - p->table[4 * i + 1];
+        double t_raw = dx * u[0] + dy * u[1], seg = p->seg[i];
+        double t = t_raw > 0.0 ? t_raw : 0.0;
+        if (t > seg) t = seg;
+        if (!p->closed && i == 0) t = t_raw < seg ? t_raw : seg; /* extension before */
+        if (!p->closed && i == p->nseg - 1) /* and after the ends */
+            t = p->nseg == 1 ? t_raw : (t_raw > 0.0 ? t_raw : 0.0);
+        double ex = dx - t * u[0], ey = dy - t * u[1], d = ex * ex + ey * ey;
+        if (d < best_d || pos == 0) {
+            best_d = d;
+            best = pos;
+        }
+    }
+    return best;
+}
