@@ -427,14 +427,15 @@ def _finite(name: str, value: float) -> float:
 
 def _check_state(state: object) -> np.ndarray:
     try:
-        x = np.array(state, dtype=float).reshape(-1) if np.ndim(state) <= 1 else None
+        x = np.array(state, dtype=float)
     except (TypeError, ValueError):
         raise TypeError(f"state must be 6 numbers, got {state!r}") from None
-    if x is None or x.size != 6:
+    if x.ndim > 1 or x.size != 6:
         raise ValueError(
-            f"state must be [ydot, xdot, phi, phidot, Y, X] (6 values), got shape {np.shape(state)}"
+            f"state must be [ydot, xdot, phi, phidot, Y, X] (6 values), got shape {x.shape}"
         )
-    if not np.all(np.isfinite(x)):
+    x = x.reshape(6)
+    if not np.isfinite(x).all():
         raise ValueError(f"state must be finite, got {x.tolist()}")
     if x[1] <= 0.0:
         raise ValueError(f"state xdot must be > 0 (forward driving), got {x[1]}")

@@ -120,6 +120,12 @@ class CondensedQP:
             pattern[up, nc] = pattern[lo, nc] = True
         self._a = a
         self._a_general = a[n:]  # a view: DAQP's general constraint rows
+        # per soft channel, its upper and lower rows' Theta block as one (2, np, nc) view
+        self._theta_blocks = []
+        for c in range(n_soft):
+            up, lo = self.soft_rows(c)
+            block = a[up.start : lo.stop, :nc].reshape(2, np_, nc)
+            self._theta_blocks.append(block)
         self._h = np.zeros((n, n))
         self._q = np.zeros(n)
         # CSC patterns (column-major, rows ascending) of the original-variable matrices
@@ -141,10 +147,8 @@ class CondensedQP:
         self._h[self.nc, self.nc] = h_eps
 
     def _fill_a(self, thetas: list[np.ndarray]) -> None:
-        for c, theta in enumerate(thetas):
-            up, lo = self.soft_rows(c)
-            self._a[up, : self.nc] = theta
-            self._a[lo, : self.nc] = theta
+        for block, theta in zip(self._theta_blocks, thetas, strict=True):
+            block[...] = theta  # both row sets of the channel
 
     def matrices(
         self, h_du: np.ndarray, h_eps: float, thetas: list[np.ndarray]
@@ -182,9 +186,9 @@ class CondensedQP:
             )
         except (TypeError, ValueError) as exc:
             return QPResult(None, f"error: {exc!r}", -1, 0, time.perf_counter() - t0)
-        ok = flag == 1 and bool(np.all(np.isfinite(x)))
+        ok = flag == 1 and bool(np.isfinite(x).all())
         return QPResult(
-            np.asarray(x, dtype=float) if ok else None,
+            x if ok else None,
             _DAQP_STATUS.get(flag, f"daqp exit flag {flag}"),
             _SOLVED if ok else -10 - abs(int(flag)),
             int(info["iterations"]),
