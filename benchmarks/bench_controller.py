@@ -14,7 +14,9 @@ timed; ``step / floor`` is the ratio of the medians, both measured in this run. 
 ``--check`` the recorded QPs are also compared
 with that exact solution (largest difference of the first steering increment).
 
-Summary lines give, from the same run, DAQP against OSQP and the actuator model
+Summary lines give, from the same run, the native (C) kernel against the NumPy one
+(``kernel = "python"``; the cases without that label use the default, native where a C
+compiler is found: see the ``kernel`` column), DAQP against OSQP and the actuator model
 (``actuator_tau = 0.2``) against the plain model.
 
     python benchmarks/bench_controller.py [--steps 400] [--repeats 3] [--check] [--csv out.csv]
@@ -65,7 +67,10 @@ def timed_closed_loop(
             k3 = bicycle_plant_rhs(0, x + h / 2 * k2, step.delta, p)
             k4 = bicycle_plant_rhs(0, x + h * k3, step.delta, p)
             x = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-    return {"wall": wall, "qp": qp, "iters": iters, "lat": lat, "failures": mpc.failures}
+    return {
+        "wall": wall, "qp": qp, "iters": iters, "lat": lat, "failures": mpc.failures,
+        "kernel": mpc.kernel,
+    }  # fmt: skip
 
 
 def _record_qps(mpc: LTVMPC, record: list) -> None:
@@ -117,6 +122,9 @@ def cases() -> list[tuple[str, float, MPCConfig]]:
     for solver in ("daqp", "osqp"):
         for np_, nc in HORIZONS:
             out.append((f"dlc 36 km/h {solver}", 10.0, MPCConfig(np=np_, nc=nc, qp_solver=solver)))
+    for np_, nc in HORIZONS:
+        out.append(("dlc 36 km/h daqp, NumPy kernel", 10.0,
+                    MPCConfig(np=np_, nc=nc, kernel="python")))  # fmt: skip
     for np_, nc in ((20, 5), (60, 30)):
         out.append(("dlc 36 km/h daqp actuator 0.2 s", 10.0,
                     MPCConfig(np=np_, nc=nc, actuator_tau=0.2)))  # fmt: skip
@@ -161,6 +169,7 @@ def main() -> None:
             {
                 "case": label,
                 "Np/Nc": f"{cfg.np}/{cfg.nc}",
+                "kernel": case_runs[0]["kernel"],
                 "step median ms": np.median(wall),
                 "step p95 ms": np.quantile(wall, 0.95),
                 "qp median ms": np.median(qp),
@@ -190,10 +199,12 @@ def main() -> None:
 
 
 def _ratios(table: pd.DataFrame) -> None:
-    """Same-run ratios: DAQP / OSQP and actuator / plain step medians."""
+    """Same-run ratios of step medians: native / NumPy kernel, DAQP / OSQP, actuator /
+    plain."""
     med = table.set_index(["case", "Np/Nc"])["step median ms"]
     for horizon in ("20/5", "60/30"):
         pairs = (
+            ("native / NumPy kernel", "dlc 36 km/h daqp", "dlc 36 km/h daqp, NumPy kernel"),
             ("daqp / osqp", "dlc 36 km/h daqp", "dlc 36 km/h osqp"),
             ("actuator 0.2 s / plain", "dlc 36 km/h daqp actuator 0.2 s", "dlc 36 km/h daqp"),
         )

@@ -120,7 +120,12 @@ class ReferencePath:
         self._length = float(s_nodes[-1])
         self._turn = float(h_nodes[-1] - h_nodes[0]) if closed else 0.0
         self._ds_mean = self._length / seg.size
-        self._s_list = s_nodes.tolist()  # for bisect: a scalar search without NumPy calls
+        # plain floats for the scalar work of project: node arc lengths (bisect) and per
+        # segment [X0, Y0, ux, uy, length, s0]
+        self._s_list = s_nodes.tolist()
+        self._segments = np.column_stack(
+            (self._table[:-1, :2], self._dir, seg, s_nodes[:-1])
+        ).tolist()
         self._native: NativePath | None | bool = False  # False: not bound yet
 
     def __getstate__(self) -> dict:
@@ -298,21 +303,18 @@ class ReferencePath:
     def _along_across(self, i: int, X: float, Y: float) -> tuple[float, float]:
         """Arc length and signed lateral offset of the point w.r.t. segment ``i``; before the
         start / after the end of an open path w.r.t. the straight extension."""
-        x0, y0 = self._table[i, 0], self._table[i, 1]
-        ux, uy = self._dir[i]
+        x0, y0, ux, uy, seg, s_i = self._segments[i]
         dx, dy = X - x0, Y - y0
         t = dx * ux + dy * uy
-        if not self.closed and (
-            (i == 0 and t < 0.0) or (i == self._seg.size - 1 and t > self._seg[i])
-        ):
+        if not self.closed and ((i == 0 and t < 0.0) or (i == self._seg.size - 1 and t > seg)):
             node = 0 if i == 0 else -1
             xn, yn, hn, _ = self._table[node]
             ux, uy = math.cos(hn), math.sin(hn)
             dx, dy = X - xn, Y - yn
             along = dx * ux + dy * uy
             return float(self._s[node] + along), float(ux * dy - uy * dx)
-        t = min(max(t, 0.0), float(self._seg[i]))
-        return float(self._s[i] + t), float(ux * (dy - t * uy) - uy * (dx - t * ux))
+        t = min(max(t, 0.0), seg)
+        return s_i + t, ux * (dy - t * uy) - uy * (dx - t * ux)
 
 
 def _as_points(name: str, values: object, size: int | None = None) -> np.ndarray:

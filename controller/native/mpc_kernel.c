@@ -370,8 +370,7 @@ void path_sample(const path_data *p, const double *s, int n, double *out) {
 int path_closest(const path_data *p, int first, int count, double X, double Y) {
     int best = 0;
     double best_d = INFINITY;
-    for (int pos = 0; pos < count; pos++) {
-        int i = (first + pos) % p->nseg;
+    for (int pos = 0, i = first % p->nseg; pos < count; pos++, i = i + 1 < p->nseg ? i + 1 : 0) {
         const double *u = p->dir + 2 * i;
         double dx = X - p->table[4 * i], dy = Y - p->table[4 * i + 1];
         double t_raw = dx * u[0] + dy * u[1], seg = p->seg[i];
