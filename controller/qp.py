@@ -29,6 +29,7 @@ bounds). Solvers (``solver=``):
 
 from __future__ import annotations
 
+import math
 import time
 import warnings
 from dataclasses import dataclass
@@ -186,7 +187,7 @@ class CondensedQP:
             )
         except (TypeError, ValueError) as exc:
             return QPResult(None, f"error: {exc!r}", -1, 0, time.perf_counter() - t0)
-        ok = flag == 1 and bool(np.isfinite(x).all())
+        ok = flag == 1 and math.isfinite(x @ x)  # finite (and not absurdly large)
         return QPResult(
             x if ok else None,
             _DAQP_STATUS.get(flag, f"daqp exit flag {flag}"),
