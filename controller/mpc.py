@@ -15,6 +15,10 @@ Every step :meth:`LTVMPC.step`:
    soft output corridors coupled to the slack, and solves it (DAQP, or OSQP warm-started
    with values updated in place);
 5. applies the first increment; a failed solve applies the next move of the previous plan.
+
+Steps 2-4 up to the solver call (the QP data) are one C call where the native kernel is
+available (``MPCConfig.kernel``, :mod:`controller.native_kernel`), else the NumPy code below,
+which is also the reference the kernel is tested against.
 """
 
 from __future__ import annotations

@@ -1,11 +1,14 @@
-"""The controller's per-step numerics in C (``native/mpc_kernel.c``), called through ctypes.
+"""The controller's per-step numerics in C (``native/mpc_kernel.c``), called through ctypes:
+the MPC's QP data (:class:`NativeKernel`) and a path's sampling and segment search
+(:class:`NativePath`, used by :class:`controller.ReferencePath`).
 
 One call goes from the checked state, wheel angle, acting and last command, the commands in
 flight and the sampled reference rows to everything the QP needs: H and f (scaled), the Theta
 rows and free-response errors of both outputs, and this step's bounds. It does what
 :meth:`controller.LTVMPC._build_python` does with NumPy (the reference implementation and the
 fallback), in the same order, with the condensing by plain recursion (results equal to
-rounding: ~1e-13 relative).
+rounding: at most ~5e-12 relative, measured). The path functions repeat the NumPy operations
+exactly (results bitwise equal).
 
 The source is compiled with the system C compiler at first use into the per-user cache
 (:mod:`controller.cbuild`). All buffers belong to the caller and are passed once, at
@@ -22,7 +25,9 @@ from pathlib import Path
 
 import numpy as np
 
+from controller.actuator import actuator_pole
 from controller.cbuild import build_shared
+from controller.config import MPCConfig
 
 __all__ = ["NativeKernel", "NativePath", "load_library", "unavailable_reason"]
 
@@ -116,13 +121,11 @@ class NativeKernel:
     def __init__(
         self,
         lib: ctypes.CDLL,
-        cfg: object,
+        cfg: MPCConfig,
         soft: list[tuple[str, float]],
         rows: tuple[int, int, int],
         buffers: dict[str, np.ndarray],
     ) -> None:
-        from controller.actuator import actuator_pole
-
         np_, nc, p = cfg.np, cfg.nc, cfg.vehicle
         self._buffers = buffers  # keep the arrays alive as long as the pointers
         self._work = np.zeros((np_ + 1) * _NMAX + np_ * _NMAX + 2 * np_ * nc)
