@@ -28,7 +28,7 @@ _TWO_PI = 2.0 * math.pi
 
 def wrap_angle(a: float | np.ndarray) -> float | np.ndarray:
     """Wrap an angle (or array of angles) to the half-open interval (-pi, pi]."""
-    if np.ndim(a) == 0:
+    if isinstance(a, float | int) or np.ndim(a) == 0:  # a scalar without asking NumPy
         return math.pi - (math.pi - float(a)) % _TWO_PI
     return math.pi - np.mod(math.pi - np.asarray(a, dtype=float), _TWO_PI)
 
