@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import ctypes
 import sys
+import threading
 from ctypes import POINTER, c_double, c_int
 from pathlib import Path
 
@@ -184,6 +185,7 @@ class NativePath:
         d.length, d.turn, d.nseg, d.closed = length, turn, seg.size, closed
         self._arg = ctypes.addressof(d)
         self._sample, self._closest = lib.path_sample, lib.path_closest
+        self._lock = threading.Lock()
         self._reserve(64)
 
     def _reserve(self, size: int) -> None:
@@ -195,11 +197,12 @@ class NativePath:
     def sample(self, s: np.ndarray) -> np.ndarray:
         """New array of rows ``[X, Y, phi, kappa]`` at the 1-D arc lengths ``s``."""
         n = s.size
-        if n > self._s_buf.size:
-            self._reserve(2 * n)
-        self._s_buf[:n] = s
-        self._sample(self._arg, self._s_addr, n, self._out_addr)
-        return self._out_buf[:n].copy()
+        with self._lock:  # one set of scratch buffers per path, threads may share the path
+            if n > self._s_buf.size:
+                self._reserve(2 * n)
+            self._s_buf[:n] = s
+            self._sample(self._arg, self._s_addr, n, self._out_addr)
+            return self._out_buf[:n].copy()
 
     def closest(self, first: int, count: int, X: float, Y: float) -> int:
         """Position in the window of ``count`` segments from ``first`` (modulo the segment

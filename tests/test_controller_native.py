@@ -202,3 +202,16 @@ def test_the_comparison_catches_a_tiny_kernel_difference(dlc):
     for mpc in (ref, nat):
         mpc._build(x.copy(), table, u_prev, wheel)
     assert np.abs(ref._h - nat._h).max() > 2e-11 * np.abs(ref._h).max()
+
+
+@needs_native
+def test_threads_sampling_one_path_get_their_own_rows():
+    from concurrent.futures import ThreadPoolExecutor
+
+    path = make_maneuver("dlc")
+    grids = [np.linspace(k, k + 50.0, 20 + k) for k in range(8)]
+    expected = [_numpy_twin(path).sample_table(g) for g in grids]
+    with ThreadPoolExecutor(4) as pool:
+        for _ in range(20):
+            got = list(pool.map(path.sample_table, grids))
+            assert all(np.array_equal(a, b) for a, b in zip(got, expected, strict=True))
