@@ -266,17 +266,37 @@ double mpc_kernel_run(const mpc_kernel *k) {
         double q = s < np ? k->q2_phi : k->q2_lat;
         for (int j = 0; j < nc; j++) th_w[s * nc + j] = q * k->th[s * nc + j];
     }
-    /* row by row, only the non-zero leading block of each row (moves up to that step): every
-     * H entry sums its terms in the order of the rows, as the dense product would */
+    /* the upper triangle, mirrored after; every H entry sums its terms in the order of the
+     * rows, as the dense product would. Four rows at a time, over the columns any of them
+     * has non-zero (moves up to that step): the other terms are exact zeros */
     memset(h, 0, sizeof(double) * nc * nc);
-    for (int s = 0; s < rows; s++) {
-        int step = s < np ? s : s - np, cols = step + 1 < nc ? step + 1 : nc;
-        const double *t = k->th + s * nc, *tw = th_w + s * nc;
+    int s = 0;
+    for (; s + 4 <= rows; s += 4) {
+        int cols = 0;
+        for (int r = s; r < s + 4; r++) {
+            int c = (r < np ? r : r - np) + 1;
+            if (c > cols) cols = c;
+        }
+        if (cols > nc) cols = nc;
+        const double *t = k->th + s * nc, *w = th_w + s * nc;
         for (int i = 0; i < cols; i++) {
-            double ti = t[i], *hi = h + i * nc;
-            for (int j = 0; j < cols; j++) hi[j] += ti * tw[j];
+            double a0 = t[i], a1 = t[nc + i], a2 = t[2 * nc + i], a3 = t[3 * nc + i];
+            double *hi = h + i * nc;
+            for (int j = i; j < cols; j++)
+                hi[j] = (((hi[j] + a0 * w[j]) + a1 * w[nc + j]) + a2 * w[2 * nc + j]) +
+                        a3 * w[3 * nc + j];
         }
     }
+    for (; s < rows; s++) {
+        int step = s < np ? s : s - np, cols = step + 1 < nc ? step + 1 : nc;
+        const double *t = k->th + s * nc, *w = th_w + s * nc;
+        for (int i = 0; i < cols; i++) {
+            double ti = t[i], *hi = h + i * nc;
+            for (int j = i; j < cols; j++) hi[j] += ti * w[j];
+        }
+    }
+    for (int i = 1; i < nc; i++)
+        for (int j = 0; j < i; j++) h[i * nc + j] = h[j * nc + i];
     for (int j = 0; j < nc; j++) {
         double acc = 0.0;
         for (int s = 0; s < rows; s++) acc += k->e[s] * th_w[s * nc + j];
