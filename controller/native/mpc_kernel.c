@@ -29,7 +29,7 @@ typedef struct {
     double *e;           /* (2 np): free-response errors, same order */
     double *h;           /* (nc, nc), scaled */
     double *f;           /* (nc), scaled */
-    double *lower, *upper; /* QP bounds (m) */
+    double *lower, *upper; /* QP bounds, one per constraint row */
     double *work;        /* scratch: (np + 1) NMAX free states, np NMAX Markov, 2 np nc */
     /* settings */
     double T, tau, pole, v_min;
@@ -247,13 +247,13 @@ double mpc_kernel_run(const mpc_kernel *k) {
         const double *r = ref + 4 * s, *fr = free_x + (s + 1) * NMAX;
         double cr = cos(r[2]), sr = sin(r[2]);
         for (int j = 0; j < nc; j++) {
+            if (j > s) { /* move j acts from step j + 1 on */
+                th_phi[s * nc + j] = th_lat[s * nc + j] = 0.0;
+                continue;
+            }
             const double *mk = markov + (s - j) * NMAX;
-            int on = j <= s;
-            th_phi[s * nc + j] = on ? mk[PHI] : 0.0;
-            if (k->path_mode)
-                th_lat[s * nc + j] = on ? cr * mk[YPOS] - sr * mk[XPOS] : 0.0;
-            else
-                th_lat[s * nc + j] = on ? mk[YPOS] : 0.0;
+            th_phi[s * nc + j] = mk[PHI];
+            th_lat[s * nc + j] = k->path_mode ? cr * mk[YPOS] - sr * mk[XPOS] : mk[YPOS];
         }
         e_phi[s] = fr[PHI] - r[2];
         e_lat[s] = k->path_mode ? cr * (fr[YPOS] - r[1]) - sr * (fr[XPOS] - r[0])
