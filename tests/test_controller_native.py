@@ -139,7 +139,9 @@ def test_the_kernel_is_built_once_per_source(tmp_path, monkeypatch):
     mtime = first.stat().st_mtime_ns
     assert build_shared(native_kernel.SOURCE, ("-O3",)) == first
     assert first.stat().st_mtime_ns == mtime
-    assert build_shared(native_kernel.SOURCE, ("-O2",)) != first  # flags are part of the key
+    tiny = tmp_path / "tiny.c"
+    tiny.write_text("int tiny(void) { return 1; }\n")
+    assert build_shared(tiny, ("-O2",)) != build_shared(tiny, ("-O0",))  # flags in the key
 
 
 def _numpy_twin(path: ReferencePath) -> ReferencePath:
