@@ -13,11 +13,13 @@ the heading error ``yaw - phi_ref`` is wrapped to (-pi, pi].
 
 from __future__ import annotations
 
+import bisect
 import math
 from typing import NamedTuple
 
 import numpy as np
 
+from controller.native_kernel import NativePath, load_library
 from controller.validation import check_real
 
 __all__ = ["Projection", "ReferencePath", "wrap_angle"]
@@ -27,7 +29,7 @@ _TWO_PI = 2.0 * math.pi
 
 def wrap_angle(a: float | np.ndarray) -> float | np.ndarray:
     """Wrap an angle (or array of angles) to the half-open interval (-pi, pi]."""
-    if np.ndim(a) == 0:
+    if isinstance(a, float | int) or np.ndim(a) == 0:  # a scalar without asking NumPy
         return math.pi - (math.pi - float(a)) % _TWO_PI
     return math.pi - np.mod(math.pi - np.asarray(a, dtype=float), _TWO_PI)
 
@@ -118,6 +120,29 @@ class ReferencePath:
         self._length = float(s_nodes[-1])
         self._turn = float(h_nodes[-1] - h_nodes[0]) if closed else 0.0
         self._ds_mean = self._length / seg.size
+        # plain floats for the scalar work of project: node arc lengths (bisect) and per
+        # segment [X0, Y0, ux, uy, length, s0]
+        self._s_list = s_nodes.tolist()
+        self._segments = np.column_stack(
+            (self._table[:-1, :2], self._dir, seg, s_nodes[:-1])
+        ).tolist()
+        self._native: NativePath | None | bool = False  # False: not bound yet
+
+    def __getstate__(self) -> dict:
+        state = self.__dict__.copy()
+        state["_native"] = False  # the C binding holds pointers: bound again where unpickled
+        return state
+
+    def _native_path(self) -> NativePath | None:
+        """The C sampling and segment search on this path's arrays (bound at first use), or
+        ``None`` without the native library (then NumPy does the same)."""
+        if self._native is False:
+            lib = load_library()
+            self._native = None if lib is None else NativePath(
+                lib, self._s, self._table, self._dir, self._seg, self._length, self._turn,
+                self.closed,
+            )  # fmt: skip
+        return self._native
 
     # ------------------------------------------------------------------ properties
     @property
@@ -156,6 +181,11 @@ class ReferencePath:
         self, s: float | np.ndarray
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Return ``(X, Y, phi, kappa)`` at arc length(s) ``s`` (arrays shaped like ``s``)."""
+        if isinstance(s, float | int):  # one point (every control step): 0-d arrays
+            if not math.isfinite(s):
+                raise ValueError("sample(): arc lengths must be finite")
+            row = self.sample_table(np.array((s,), dtype=float))[0]
+            return row[0, ...], row[1, ...], row[2, ...], row[3, ...]
         s = np.asarray(s, dtype=float)
         if not np.isfinite(s).all():
             raise ValueError("sample(): arc lengths must be finite")
@@ -164,6 +194,9 @@ class ReferencePath:
 
     def sample_table(self, s: np.ndarray) -> np.ndarray:
         """Rows ``[X, Y, phi, kappa]`` at the finite 1-D arc lengths ``s`` (no checks)."""
+        native = self._native_path()
+        if native is not None:
+            return native.sample(s)
         if self.closed:
             laps = np.floor(s / self._length)
             out = self._interp(s - laps * self._length)
@@ -216,20 +249,18 @@ class ReferencePath:
             half = int(math.ceil(self.window / self._ds_mean)) + 1
             if 2 * half + 1 < nseg:
                 s_loc = s_hint % self._length if self.closed else s_hint
-                centre = int(np.searchsorted(self._s, s_loc, side="right")) - 1
+                centre = bisect.bisect_right(self._s_list, s_loc) - 1
                 if self.closed:
-                    sel = np.mod(np.arange(centre - half, centre + half + 1), nseg)
-                    first, count, lo_open, hi_open = int(sel[0]), sel.size, True, True
+                    first, count, lo_open, hi_open = (centre - half) % nseg, 2 * half + 1, 1, 1
                 else:
                     lo, hi = max(centre - half, 0), min(centre + half + 1, nseg)
-                    sel, first, count = slice(lo, hi), lo, hi - lo
-                    lo_open, hi_open = lo > 0, hi < nseg
+                    first, count, lo_open, hi_open = lo, hi - lo, lo > 0, hi < nseg
                 if count > 0:
-                    pos = self._closest_on(sel, X, Y)
+                    pos = self._closest(first, count, X, Y)
                     if not ((pos == 0 and lo_open) or (pos == count - 1 and hi_open)):
-                        best = int(sel[pos]) if self.closed else first + pos
+                        best = (first + pos) % nseg
         if best is None:
-            best = self._closest_on(slice(0, nseg), X, Y)
+            best = self._closest(0, nseg, X, Y)
         s, lat = self._along_across(best, X, Y)
         if self.closed:
             s %= self._length
@@ -240,6 +271,16 @@ class ReferencePath:
         else:
             heading_error = float(wrap_angle(float(yaw) - float(self.sample(s)[2])))
         return Projection(float(s), float(lat), heading_error)
+
+    def _closest(self, first: int, count: int, X: float, Y: float) -> int:
+        """Position within the window of ``count`` segments from ``first`` (modulo the
+        segment count on a closed path) of the segment closest to the point."""
+        native = self._native_path()
+        if native is not None:
+            return native.closest(first, count, X, Y)
+        if self.closed:
+            return self._closest_on(np.arange(first, first + count) % self._seg.size, X, Y)
+        return self._closest_on(slice(first, first + count), X, Y)
 
     def _closest_on(self, sel: slice | np.ndarray, X: float, Y: float) -> int:
         """Position within ``sel`` of the segment closest to the point."""
@@ -262,21 +303,18 @@ class ReferencePath:
     def _along_across(self, i: int, X: float, Y: float) -> tuple[float, float]:
         """Arc length and signed lateral offset of the point w.r.t. segment ``i``; before the
         start / after the end of an open path w.r.t. the straight extension."""
-        x0, y0 = self._table[i, 0], self._table[i, 1]
-        ux, uy = self._dir[i]
+        x0, y0, ux, uy, seg, s_i = self._segments[i]
         dx, dy = X - x0, Y - y0
         t = dx * ux + dy * uy
-        if not self.closed and (
-            (i == 0 and t < 0.0) or (i == self._seg.size - 1 and t > self._seg[i])
-        ):
+        if not self.closed and ((i == 0 and t < 0.0) or (i == self._seg.size - 1 and t > seg)):
             node = 0 if i == 0 else -1
             xn, yn, hn, _ = self._table[node]
             ux, uy = math.cos(hn), math.sin(hn)
             dx, dy = X - xn, Y - yn
             along = dx * ux + dy * uy
             return float(self._s[node] + along), float(ux * dy - uy * dx)
-        t = min(max(t, 0.0), float(self._seg[i]))
-        return float(self._s[i] + t), float(ux * (dy - t * uy) - uy * (dx - t * ux))
+        t = min(max(t, 0.0), seg)
+        return s_i + t, ux * (dy - t * uy) - uy * (dx - t * ux)
 
 
 def _as_points(name: str, values: object, size: int | None = None) -> np.ndarray:
