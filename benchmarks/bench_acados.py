@@ -17,9 +17,11 @@ The acados problem is ours written as an OCP:
   as stage parameters, ``e_lat`` the cross-track error as in our ``output_mode = "path"``;
 * soft corridors ``|e_lat| <= e_lat_max``, ``|phi - phi_ref| <= e_phi_max`` with an L2 slack
   weight ``rho`` per node (ours: one slack shared by the horizon);
-* one SQP-RTI iteration per step (preparation and feedback in one ``solve()``), HPIPM full
-  condensing by default (``--qp-solver partial`` for partial condensing), the last solution as
-  the next linearisation trajectory (no shift).
+* one SQP-RTI iteration per step (preparation and feedback in one ``solve()``), the last
+  solution as the next linearisation trajectory (no shift); HPIPM with partial condensing to 5
+  stages and ``hpipm_mode = "SPEED"`` by default, the fastest of full/partial condensing and
+  the BALANCE/SPEED modes measured here (``--qp-solver full``, ``--hpipm-mode BALANCE`` for
+  acados's own defaults).
 
 The differences that remain: acados linearises along its own predicted trajectory (nonlinear
 prediction), ours once at the current state (LTV, paper Eq. 4-8); slack per node against one
@@ -37,7 +39,7 @@ time of ``solve()`` (its ``time_tot``: the floor of any Python wrapper), and the
 difference of the steering commands from ours.
 
     python benchmarks/bench_acados.py [--steps 400] [--repeats 3] [--interfaces ctypes,cython]
-        [--qp-solver full|partial] [--hpipm-mode BALANCE] [--cond-n N] [--no-corridors]
+        [--qp-solver partial|full] [--hpipm-mode SPEED] [--cond-n 5] [--no-corridors]
         [--build-dir DIR]
 """
 
@@ -54,6 +56,7 @@ import platform
 import sys
 import tempfile
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, replace
 from pathlib import Path
 
@@ -75,14 +78,14 @@ class AcadosQP:
 
     Attributes:
         solver: ``"full"`` or ``"partial"`` condensing HPIPM.
-        hpipm_mode: HPIPM's preset (acados default ``"BALANCE"``).
-        cond_n: horizon after partial condensing (default N: no condensing).
+        hpipm_mode: HPIPM's preset (acados's default is ``"BALANCE"``).
+        cond_n: stages after partial condensing (``None``: N, no condensing).
         corridors: soft output corridors as ours (``False``: bounds only, for both).
     """
 
-    solver: str = "full"
-    hpipm_mode: str = "BALANCE"
-    cond_n: int | None = None
+    solver: str = "partial"
+    hpipm_mode: str = "SPEED"
+    cond_n: int | None = 5
     corridors: bool = True
 
     @property
@@ -318,19 +321,21 @@ class AcadosSteering:
         return float(np.ravel(self.solver.get_stats("time_tot"))[0])
 
 
-def record_closed_loop(cfg: MPCConfig, steps: int) -> tuple[ReferencePath, list[tuple]]:
-    """Our controller against the RK4 bicycle on the DLC: ``(state, s0, delta_prev, delta)``
-    per step."""
+def closed_loop(
+    cfg: MPCConfig, steps: int, steer: Callable[[np.ndarray, ReferencePath, float, float], float]
+) -> tuple[ReferencePath, list[tuple], float]:
+    """A steering law ``steer(state, path, s0, delta_prev) -> delta`` against the RK4 bicycle
+    on the DLC from X = 0: the path, ``(state, s0, delta_prev, delta)`` per step and the
+    largest |lateral error| [m]."""
     path = make_maneuver("dlc", x_end=40.0 + SPEED_MPS * steps * cfg.T)
     s = path.project(0.0, 0.0).s
     X, Y, phi, _ = (float(v) for v in path.sample(s))
     x = np.array([0.0, SPEED_MPS, phi, 0.0, Y, X])
-    mpc = LTVMPC(cfg)
-    h, p, out = cfg.T / 10, cfg.vehicle, []
+    h, p, out, delta, lat = cfg.T / 10, cfg.vehicle, [], 0.0, 0.0
     for _ in range(steps):
-        s = path.project(x[5], x[4], s).s
-        delta_prev = mpc.delta_prev
-        delta = mpc.step(x, path, s).delta
+        proj = path.project(x[5], x[4], s)
+        s, lat = proj.s, max(lat, abs(proj.lateral_error))
+        delta_prev, delta = delta, steer(x, path, s, delta)
         out.append((x.copy(), s, delta_prev, delta))
         for _ in range(10):
             k1 = bicycle_plant_rhs(0, x, delta, p)
@@ -338,7 +343,13 @@ def record_closed_loop(cfg: MPCConfig, steps: int) -> tuple[ReferencePath, list[
             k3 = bicycle_plant_rhs(0, x + h / 2 * k2, delta, p)
             k4 = bicycle_plant_rhs(0, x + h * k3, delta, p)
             x = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-    return path, out
+    return path, out, lat
+
+
+def ours_steer(cfg: MPCConfig) -> Callable[[np.ndarray, ReferencePath, float, float], float]:
+    """``LTVMPC`` as a steering law for :func:`closed_loop`."""
+    mpc = LTVMPC(cfg)
+    return lambda x, path, s0, delta_prev: mpc.step(x, path, s0, delta_prev=delta_prev).delta
 
 
 def side_by_side(
@@ -364,9 +375,8 @@ def side_by_side(
             for i in range(len(names)):
                 name = names[(k + i) % len(names)]
                 if name == "ours":
-                    x_in = x.copy()  # the step writes into its state argument
                     t0 = time.perf_counter()
-                    delta[name][k] = mpc.step(x_in, path, s0, delta_prev=delta_prev).delta
+                    delta[name][k] = mpc.step(x, path, s0, delta_prev=delta_prev).delta
                     wall[name].append(time.perf_counter() - t0)
                 else:
                     ac = acados[name]
@@ -390,9 +400,10 @@ def main() -> int:
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--interfaces", default="ctypes,cython",
                         help="acados Python wrappers to time, comma-separated")  # fmt: skip
-    parser.add_argument("--qp-solver", choices=sorted(QP_SOLVERS), default="full")
-    parser.add_argument("--hpipm-mode", choices=HPIPM_MODES, default="BALANCE")
-    parser.add_argument("--cond-n", type=int, help="partial condensing: horizon after it")
+    parser.add_argument("--qp-solver", choices=sorted(QP_SOLVERS), default="partial")
+    parser.add_argument("--hpipm-mode", choices=HPIPM_MODES, default="SPEED")
+    parser.add_argument("--cond-n", type=int, default=5,
+                        help="partial condensing: stages after it")  # fmt: skip
     parser.add_argument("--no-corridors", action="store_true",
                         help="both without the soft output corridors")  # fmt: skip
     parser.add_argument("--build-dir", help="keep the generated solvers here (default: a temp dir)")
@@ -429,19 +440,23 @@ def main() -> int:
                 raise
             build_s = time.perf_counter() - t0
             acados = {f"acados {k}": AcadosSteering(cfg, v) for k, v in solvers.items()}
-            path, record = record_closed_loop(cfg, args.steps)
-            cases.append((cfg, acados, path, record, build_s))
+            path, record, lat_ours = closed_loop(cfg, args.steps, ours_steer(cfg))
+            first = next(iter(acados.values()))
+            first.reset(record[0][0], 0.0)
+            lat_acados = closed_loop(cfg, args.steps, first.step)[2]
+            cases.append((cfg, acados, path, record, build_s, (lat_ours, lat_acados)))
         _report(args, qp, cases)
     return 0
 
 
 def _report(args: argparse.Namespace, qp: AcadosQP, cases: list[tuple]) -> None:
     cfg0 = cases[0][0]
+    cond = f" cond_N {qp.cond_n}" if qp.cond_n and qp.solver == "partial" else ""
     print(
         f"{args.steps} steps x {args.repeats} passes, T = {cfg0.T} s, DLC "
         f"{SPEED_MPS * 3.6:.0f} km/h, corridors {'on' if qp.corridors else 'off'}; ours "
         f"LTVMPC ({cfg0.qp_solver}); acados SQP-RTI (1 iteration), {QP_SOLVERS[qp.solver]}"
-        f"{f' cond_N {qp.cond_n}' if qp.cond_n else ''}, hpipm_mode {qp.hpipm_mode}; "
+        f"{cond}, hpipm_mode {qp.hpipm_mode}; "
         f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores, load average "
         f"{os.getloadavg()[0]:.2f}"
     )
@@ -450,7 +465,7 @@ def _report(args: argparse.Namespace, qp: AcadosQP, cases: list[tuple]) -> None:
         f"{'C solve ms':>10} {'max|d-ours| deg':>15}"
     )
     print(header)
-    for cfg, acados, path, record, build_s in cases:
+    for cfg, acados, path, record, build_s, lat in cases:
         res = side_by_side(cfg, acados, path, record, args.repeats)
         ours_med = float(np.median(res["ours"]["wall"]))
         for name, r in res.items():
@@ -463,7 +478,10 @@ def _report(args: argparse.Namespace, qp: AcadosQP, cases: list[tuple]) -> None:
                 f"{c_ms} {diff:15.4f}"
             )
         big = math.degrees(float(np.max(np.abs(res["ours"]["delta"]))))
-        print(f"{'':>6} (max |delta| {big:.2f} deg; acados generate + build {build_s:.1f} s)")
+        print(
+            f"{'':>6} max |delta| {big:.2f} deg; closed loop max |e_lat| ours {lat[0]:.4f} m, "
+            f"acados {lat[1]:.4f} m; acados generate + build {build_s:.1f} s"
+        )
 
 
 if __name__ == "__main__":
