@@ -394,6 +394,20 @@ def side_by_side(
     }
 
 
+def rti_convergence(
+    ac: AcadosSteering, path: ReferencePath, record: list[tuple], k: int, more: int = 5
+) -> float:
+    """Replay ``record`` up to step ``k``, then run ``more`` further RTI iterations on that
+    step's problem: how far [rad] the command moves (0 when one iteration had converged)."""
+    ac.reset(record[0][0], record[0][2])
+    for x, s0, delta_prev, _ in record[: k + 1]:
+        delta = ac.step(x, path, s0, delta_prev)
+    for _ in range(more):
+        ac.solver.solve()
+    du = float(ac.solver.get(0, "u")[0])
+    return abs(min(max(delta_prev + du, -ac.cfg.delta_max), ac.cfg.delta_max) - delta)
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=400)
@@ -462,7 +476,7 @@ def _report(args: argparse.Namespace, qp: AcadosQP, cases: list[tuple]) -> None:
     )
     header = (
         f"{'Np/Nc':>6} {'controller':<15} {'median ms':>9} {'p95 ms':>8} {'/ ours':>7} "
-        f"{'C solve ms':>10} {'max|d-ours| deg':>15}"
+        f"{'C solve ms':>10} {'|d - ours| deg: max':>20} {'median':>8}"
     )
     print(header)
     for cfg, acados, path, record, build_s, lat in cases:
@@ -471,16 +485,21 @@ def _report(args: argparse.Namespace, qp: AcadosQP, cases: list[tuple]) -> None:
         for name, r in res.items():
             wall = r["wall"] * 1e3
             c_ms = f"{np.median(r['c_time']) * 1e3:10.3f}" if "c_time" in r else f"{'':>10}"
-            diff = math.degrees(float(np.max(np.abs(r["delta"] - res["ours"]["delta"]))))
+            diff = np.degrees(np.abs(r["delta"] - res["ours"]["delta"]))
             print(
                 f"{cfg.np:>3}/{cfg.nc:<2} {name:<15} {np.median(wall):9.3f} "
                 f"{np.quantile(wall, 0.95):8.3f} {np.median(wall) / (ours_med * 1e3):7.2f} "
-                f"{c_ms} {diff:15.4f}"
+                f"{c_ms} {diff.max():20.4f} {np.median(diff):8.4f}"
             )
         big = math.degrees(float(np.max(np.abs(res["ours"]["delta"]))))
+        name, first = next(iter(acados.items()))
+        worst = int(np.argmax(np.abs(res[name]["delta"] - res["ours"]["delta"])))
+        moved = math.degrees(rti_convergence(first, path, record, worst))
         print(
-            f"{'':>6} max |delta| {big:.2f} deg; closed loop max |e_lat| ours {lat[0]:.4f} m, "
-            f"acados {lat[1]:.4f} m; acados generate + build {build_s:.1f} s"
+            f"{'':>6} max |delta| {big:.2f} deg; at the step of the largest difference 5 more "
+            f"RTI iterations move acados's command by {moved:.2e} deg\n"
+            f"{'':>6} closed loop max |e_lat| ours {lat[0]:.4f} m, acados {lat[1]:.4f} m; "
+            f"acados generate + build {build_s:.1f} s"
         )
 
 
