@@ -20,8 +20,8 @@ The acados problem is ours written as an OCP:
 * one SQP-RTI iteration per step (preparation and feedback in one ``solve()``), the last
   solution as the next linearisation trajectory (no shift); HPIPM with partial condensing to 5
   stages and ``hpipm_mode = "SPEED"`` by default, the fastest of full/partial condensing and
-  the BALANCE/SPEED modes measured here (``--qp-solver full``, ``--hpipm-mode BALANCE`` for
-  acados's own defaults).
+  the BALANCE/SPEED modes measured here (acados's own default: partial condensing without
+  reducing the stages, BALANCE).
 
 The differences that remain: acados linearises along its own predicted trajectory (nonlinear
 prediction), ours once at the current state (LTV, paper Eq. 4-8); slack per node against one
@@ -131,8 +131,10 @@ def preload_libraries() -> None:
 
     import acados
 
-    for lib in ("libblasfeo.so", "libhpipm.so", "libqpOASES_e.so.3.1", "libacados.so"):
-        ctypes.CDLL(os.path.join(acados.LIB_DIR, lib), mode=ctypes.RTLD_GLOBAL)
+    lib_dir = Path(acados.LIB_DIR)
+    for pattern in ("libblasfeo.so", "libhpipm.so", "libqpOASES_e.so*", "libacados.so"):
+        lib = sorted(lib_dir.glob(pattern))[-1]  # the versioned name the dependants ask for
+        ctypes.CDLL(str(lib), mode=ctypes.RTLD_GLOBAL)
 
 
 def bicycle_rhs_casadi(x, delta, cfg: MPCConfig):
@@ -425,6 +427,10 @@ def main() -> int:
     if not acados_available():
         print("acados is not installed (pip install 'mpc-cosim[acados]'): nothing to compare")
         return 0
+    for name in ("steps", "repeats", "cond_n"):
+        value = getattr(args, name)
+        if value is not None and value < 1:
+            parser.error(f"--{name.replace('_', '-')} must be >= 1, got {value}")
     interfaces = [name.strip() for name in args.interfaces.split(",") if name.strip()]
     bad = sorted(set(interfaces) - {"ctypes", "cython"})
     if bad or not interfaces:

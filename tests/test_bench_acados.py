@@ -36,10 +36,13 @@ def test_without_acados_prints_one_line_and_exits_0(monkeypatch, capsys):
     assert len(out) == 1 and "acados is not installed" in out[0]
 
 
-def test_bad_interface_name_is_a_usage_error(monkeypatch):
+@pytest.mark.parametrize(
+    "args", [["--interfaces", "cffi"], ["--steps", "0"], ["--repeats", "-1"], ["--cond-n", "0"]]
+)
+def test_bad_arguments_are_usage_errors(monkeypatch, args):
     bench = _load_bench(monkeypatch)
     monkeypatch.setattr(bench, "acados_available", lambda: True)
-    monkeypatch.setattr(sys, "argv", ["bench_acados.py", "--interfaces", "cffi"])
+    monkeypatch.setattr(sys, "argv", ["bench_acados.py", *args])
     with pytest.raises(SystemExit) as exc:
         bench.main()
     assert exc.value.code == 2
