@@ -472,10 +472,12 @@ def main() -> int:
 def _report(args: argparse.Namespace, qp: AcadosQP, cases: list[tuple]) -> None:
     cfg0 = cases[0][0]
     cond = f" cond_N {qp.cond_n}" if qp.cond_n and qp.solver == "partial" else ""
+    kernel = getattr(LTVMPC(cfg0), "kernel", None)  # which step kernel ran, where reported
+    ours = cfg0.qp_solver + (f", {kernel} kernel" if kernel else "")
     print(
         f"{args.steps} steps x {args.repeats} passes, T = {cfg0.T} s, DLC "
         f"{SPEED_MPS * 3.6:.0f} km/h, corridors {'on' if qp.corridors else 'off'}; ours "
-        f"LTVMPC ({cfg0.qp_solver}); acados SQP-RTI (1 iteration), {QP_SOLVERS[qp.solver]}"
+        f"LTVMPC ({ours}); acados SQP-RTI (1 iteration), {QP_SOLVERS[qp.solver]}"
         f"{cond}, hpipm_mode {qp.hpipm_mode}; "
         f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores, load average "
         f"{os.getloadavg()[0]:.2f}"
