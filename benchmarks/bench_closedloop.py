@@ -41,16 +41,16 @@ def measure(fmu: str, args: argparse.Namespace) -> None:
         walls, floors, runs = [], [], []
         for _ in range(args.repeats):  # interleaved, so load changes hit both alike
             runs.append(run_closed_loop(scenario, plant).summary)
-            walls.append(runs[-1]["wall_time_s"])
+            walls.append(runs[-1].wall_time_s)
             floors.append(bare_loop(plant, scenario.speed_mps, commands, 0.05))
     finally:
         plant.close()
     wall, floor = statistics.median(walls), statistics.median(floors)
-    sim, steps = runs[0]["simulated_time_s"], runs[0]["steps"]
-    step = statistics.median(s["controller_step_median_ms"] for s in runs)
+    sim, steps = runs[0].simulated_time_s, runs[0].steps
+    step = statistics.median(s.controller_step_median_ms for s in runs)
     print(
         f"{fmu}: dlc {args.speed:g} km/h, Np={args.np} Nc={args.nc}, T=0.05 s, {steps} steps, "
-        f"{sim:.2f} s simulated, completed {runs[0]['completed']}"
+        f"{sim:.2f} s simulated, completed {runs[0].completed}"
     )
     print(
         f"  closed loop: median wall {wall:.3f} s over {args.repeats} runs -> real-time factor "

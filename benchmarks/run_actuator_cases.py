@@ -43,10 +43,10 @@ def main() -> None:
                         "maneuver": maneuver,
                         "km/h": speed,
                         "case": label,
-                        "completed": s["completed"],
-                        "max |e_lat| m": s["max_abs_lateral_error_m"],
-                        "RMS e_lat m": s["rms_lateral_error_m"],
-                        "reason": s["reason"],
+                        "completed": s.completed,
+                        "max |e_lat| m": s.max_abs_lateral_error_m,
+                        "RMS e_lat m": s.rms_lateral_error_m,
+                        "reason": s.reason,
                     }
                 )
                 print(rows[-1], flush=True)

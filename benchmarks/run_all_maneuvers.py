@@ -12,6 +12,7 @@ import argparse
 from pathlib import Path
 
 from cosim.closedloop import build_scenario, run_closed_loop, write_run
+from cosim.closedloop.summary import RunSummary
 
 COLUMNS = (
     "completed",
@@ -24,16 +25,16 @@ COLUMNS = (
 )
 
 
-def cells(s: dict) -> list[str]:
+def cells(s: RunSummary) -> list[str]:
     """The table cells of one run summary, in the order of COLUMNS."""
     return [
-        str(s["completed"]),
-        f"{s['max_abs_lateral_error_m']:.3f}",
-        f"{s['rms_lateral_error_m']:.3f}",
-        f"{s['max_abs_yaw_error_rad']:.3f}",
-        f"{s['max_abs_lateral_accel_mps2']:.2f}",
-        f"{57.29578 * s['max_abs_steering_rad']:.2f}",
-        str(s["steering_saturated_steps"]),
+        str(s.completed),
+        f"{s.max_abs_lateral_error_m:.3f}",
+        f"{s.rms_lateral_error_m:.3f}",
+        f"{s.max_abs_yaw_error_rad:.3f}",
+        f"{s.max_abs_lateral_accel_mps2:.2f}",
+        f"{57.29578 * s.max_abs_steering_rad:.2f}",
+        str(s.steering_saturated_steps),
     ]
 
 

@@ -33,9 +33,9 @@ def main() -> None:
         err = np.abs(df.vx - df.v_target)
         covered = result.timeseries.s.iloc[-1] - result.timeseries.s.iloc[0]
         print(
-            f"| {label} | {s['completed']} | {covered:.1f} | {s['max_abs_lateral_error_m']:.4f} "
-            f"| {s['rms_lateral_error_m']:.4f} | {err.mean():.3f} | {err.max():.3f} "
-            f"| {s['wall_time_s']:.2f} |"
+            f"| {label} | {s.completed} | {covered:.1f} | {s.max_abs_lateral_error_m:.4f} "
+            f"| {s.rms_lateral_error_m:.4f} | {err.mean():.3f} | {err.max():.3f} "
+            f"| {s.wall_time_s:.2f} |"
         )
 
 

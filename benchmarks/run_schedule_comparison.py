@@ -45,12 +45,12 @@ def main(out: Path) -> pd.DataFrame:
         write_run(result, out / folder)
         rows.append({
             "controller": name,
-            "np": s["np"], "nc": s["nc"],
-            "completed": s["completed"],
-            "reason": s["reason"],
-            "progress": s["progress"],
-            "max_abs_lateral_error_m": s["max_abs_lateral_error_m"],
-            "rms_lateral_error_m": s["rms_lateral_error_m"],
+            "np": s.np, "nc": s.nc,
+            "completed": s.completed,
+            "reason": s.reason,
+            "progress": s.progress,
+            "max_abs_lateral_error_m": s.max_abs_lateral_error_m,
+            "rms_lateral_error_m": s.rms_lateral_error_m,
             "switches": len(s.get("horizon_switches", [])),
         })  # fmt: skip
         print(rows[-1])

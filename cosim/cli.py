@@ -99,22 +99,22 @@ def _run(args: argparse.Namespace) -> int:
     write_run(result, args.out, plots=not args.no_plots)
     s = result.summary
     print(
-        f"{s['maneuver']} at {s['speed_kmh']:g} km/h, Np={s['np']} Nc={s['nc']}: "
-        f"{'completed' if s['completed'] else 'NOT completed'} ({s['reason']}); "
-        f"max |lateral error| {_num(s['max_abs_lateral_error_m'], '.4f')} m, "
-        f"max |steering| {_deg(s['max_abs_steering_rad'])} deg "
-        f"(bound {_deg(s['steering_bound_rad'])} deg, saturated {s['steering_saturated_steps']} "
-        f"steps), max |yaw error| {_deg(s['max_abs_yaw_error_rad'])} deg, "
-        f"QP failures {s['qp_failures']}, real-time factor {_num(s['real_time_factor'], '.0f')}"
+        f"{s.maneuver} at {s.speed_kmh:g} km/h, Np={s.np} Nc={s.nc}: "
+        f"{'completed' if s.completed else 'NOT completed'} ({s.reason}); "
+        f"max |lateral error| {_num(s.max_abs_lateral_error_m, '.4f')} m, "
+        f"max |steering| {_deg(s.max_abs_steering_rad)} deg "
+        f"(bound {_deg(s.steering_bound_rad)} deg, saturated {s.steering_saturated_steps} "
+        f"steps), max |yaw error| {_deg(s.max_abs_yaw_error_rad)} deg, "
+        f"QP failures {s.qp_failures}, real-time factor {_num(s.real_time_factor, '.0f')}"
     )
     written = "timeseries.csv, timeseries_units.csv, summary.json" + (
         "" if args.no_plots else " and plots"
     )
     print(f"wrote {written} to {args.out}")
-    if s["reason"].startswith("plant failed"):
-        print(f"error: {s['reason']}", file=sys.stderr)
+    if s.reason.startswith("plant failed"):
+        print(f"error: {s.reason}", file=sys.stderr)
         return 2
-    return 0 if s["completed"] else 1
+    return 0 if s.completed else 1
 
 
 def _check_speed_flag(speed: float | None, scenario) -> None:

@@ -404,12 +404,12 @@ def run_compare(
             s = result.summary
             rows.append({
                 "maneuver": maneuver, "speed_kmh": speed, "controller": name,
-                "np": np_, "nc": nc, "completed": s["completed"],
-                "max_abs_lateral_error_m": s["max_abs_lateral_error_m"],
-                "rms_lateral_error_m": s["rms_lateral_error_m"],
-                "max_abs_lateral_accel_mps2": s["max_abs_lateral_accel_mps2"],
-                "max_abs_steering_rad": s["max_abs_steering_rad"],
-                "fitness": study.weights.fitness(s) if s["completed"] else None,
+                "np": np_, "nc": nc, "completed": s.completed,
+                "max_abs_lateral_error_m": s.max_abs_lateral_error_m,
+                "rms_lateral_error_m": s.rms_lateral_error_m,
+                "max_abs_lateral_accel_mps2": s.max_abs_lateral_accel_mps2,
+                "max_abs_steering_rad": s.max_abs_steering_rad,
+                "fitness": study.weights.fitness(s) if s.completed else None,
                 "paper_max_abs_lateral_error_m": paper.get(name),
             })  # fmt: skip
             runs.append((f"{name} (Np={np_}, Nc={nc})", result))

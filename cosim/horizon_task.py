@@ -25,6 +25,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from cosim.closedloop import Scenario, build_scenario, run_closed_loop
+from cosim.closedloop.summary import RunSummary
 from cosim.errors import CosimError, ScenarioError
 from cosim.plant import MappedPlant, open_plant
 from cosim.tuning.evaluation import Evaluation, Penalty, combine
@@ -52,10 +53,10 @@ class FitnessWeights:
         if self.lateral == 0 and self.yaw == 0:
             raise ScenarioError("fitness weights lateral and yaw cannot both be zero")
 
-    def fitness(self, summary: dict[str, Any]) -> float:
+    def fitness(self, summary: RunSummary) -> float:
         return (
-            self.lateral * summary["mean_abs_lateral_error_m"]
-            + self.yaw * summary["mean_abs_yaw_error_rad"]
+            self.lateral * summary.mean_abs_lateral_error_m
+            + self.yaw * summary.mean_abs_yaw_error_rad
         )
 
 
@@ -129,11 +130,11 @@ class HorizonTask:
                 fitness=self.penalty(0.0), completed=False, reason=str(exc),
                 metrics={"progress": 0.0}, wall_time_s=time.perf_counter() - start,
             )  # fmt: skip
-        metrics = {k: summary.get(k) for k in METRIC_KEYS}
-        if not summary["completed"]:
+        metrics = {k: getattr(summary, k) for k in METRIC_KEYS}
+        if not summary.completed:
             return Evaluation(
-                fitness=self.penalty(summary["progress"]), completed=False,
-                reason=summary["reason"], metrics=metrics,
+                fitness=self.penalty(summary.progress), completed=False,
+                reason=summary.reason, metrics=metrics,
                 wall_time_s=time.perf_counter() - start,
             )  # fmt: skip
         return Evaluation(

@@ -16,6 +16,7 @@ from pathlib import Path
 import pandas as pd
 
 from cosim.closedloop import Scenario, run_closed_loop
+from cosim.closedloop.summary import RunSummary
 from cosim.output_dir import create_output_dir
 from cosim.perturbations import PerturbationSet
 from cosim.plant import open_plant
@@ -69,18 +70,18 @@ def run_robustness(
     return table
 
 
-def _row(name: str, scenario: Scenario, changed: dict[str, float], summary: dict) -> dict:
+def _row(name: str, scenario: Scenario, changed: dict[str, float], summary: RunSummary) -> dict:
     return {
         "perturbation": name,
         "maneuver": scenario.maneuver,
         "speed_kmh": scenario.speed,
         "plant_parameters": ", ".join(f"{k}={v:.6g}" for k, v in changed.items()) or "-",
-        "completed": bool(summary["completed"]),
-        "reason": summary["reason"],
-        "max_abs_lateral_error_m": summary["max_abs_lateral_error_m"],
-        "rms_lateral_error_m": summary["rms_lateral_error_m"],
-        "max_abs_steering_rad": summary["max_abs_steering_rad"],
-        "qp_failures": summary["qp_failures"],
+        "completed": summary.completed,
+        "reason": summary.reason,
+        "max_abs_lateral_error_m": summary.max_abs_lateral_error_m,
+        "rms_lateral_error_m": summary.rms_lateral_error_m,
+        "max_abs_steering_rad": summary.max_abs_steering_rad,
+        "qp_failures": summary.qp_failures,
     }
 
 

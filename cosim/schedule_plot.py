@@ -4,15 +4,19 @@ switch instants marked (``schedule.png`` of ``cosim run --horizons``)."""
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from cosim.closedloop.summary import HorizonSwitch, RunSummary
 
 SCHEDULE_PLOT = "schedule.png"
 
 
-def plot_schedule(frame: Any, summary: dict[str, Any], file: str | Path) -> Path:
+def plot_schedule(frame: Any, summary: RunSummary, file: str | Path) -> Path:
     """Three panels over time: speed vx [km/h], steering [deg] (with its increment bound's
     largest step at each switch) and the active Np, Nc; a vertical line at every switch."""
     from matplotlib.figure import Figure
@@ -30,15 +34,15 @@ def plot_schedule(frame: Any, summary: dict[str, Any], file: str | Path) -> Path
     ax_h.step(t, df["nc"], where="post", lw=1.4, label="Nc")
     ax_h.set_ylabel("horizon (steps)")
     ax_h.set_xlabel("time (s)")
-    switches = summary.get("horizon_switches", [])
+    switches = summary.horizon_switches or ()
     for i, sw in enumerate(switches):
         for ax in (ax_v, ax_d, ax_h):
-            ax.axvline(sw["time_s"], color="0.5", ls=":", lw=1.0,
+            ax.axvline(sw.time_s, color="0.5", ls=":", lw=1.0,
                        label="switch" if i == 0 and ax is ax_h else None)  # fmt: skip
     jumps = _switch_increments(df, switches)
     title = f"horizons scheduled by speed: {len(switches)} switches"
     if jumps:
-        bound = math.degrees(summary["steering_increment_bound_rad"])
+        bound = math.degrees(summary.steering_increment_bound_rad)
         title += f"\nlargest steering step at a switch {max(jumps):.3f} deg (bound {bound:.3f} deg)"
     fig.suptitle(title)
     for ax in (ax_v, ax_d, ax_h):
@@ -49,13 +53,13 @@ def plot_schedule(frame: Any, summary: dict[str, Any], file: str | Path) -> Path
     return path
 
 
-def _switch_increments(df: Any, switches: list[dict[str, Any]]) -> list[float]:
+def _switch_increments(df: Any, switches: Sequence[HorizonSwitch]) -> list[float]:
     """|delta(k) - delta(k-1)| [deg] at the first step of each switch."""
     t = df["time"].to_numpy()
     delta = np.degrees(df["delta"].to_numpy())
     out = []
     for sw in switches:
-        k = int(np.searchsorted(t, sw["time_s"] - 1e-9))
+        k = int(np.searchsorted(t, sw.time_s - 1e-9))
         if 0 < k < len(delta):
             out.append(float(abs(delta[k] - delta[k - 1])))
     return out

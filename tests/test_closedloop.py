@@ -23,11 +23,11 @@ def test_dlc_36_kmh_textbook_defaults_tracks_closely():
     # Measured on this plant: max |lateral error| 0.0345 m, RMS 0.012 m (Np 20, Nc 5).
     result = run_closed_loop(build_scenario(maneuver="dlc", speed=36.0))
     s = result.summary
-    assert s["completed"] and s["reason"] == "reached the end of the path"
-    assert s["np"] == 20 and s["nc"] == 5 and s["qp_failures"] == 0
-    assert s["max_abs_lateral_error_m"] < 0.06
-    assert s["rms_lateral_error_m"] < 0.025
-    assert s["steering_saturated_steps"] == 0
+    assert s.completed and s.reason == "reached the end of the path"
+    assert s.np == 20 and s.nc == 5 and s.qp_failures == 0
+    assert s.max_abs_lateral_error_m < 0.06
+    assert s.rms_lateral_error_m < 0.025
+    assert s.steering_saturated_steps == 0
     df = result.timeseries
     assert df.X.iloc[-1] > 159.0  # drove the whole path
     assert abs(df.vx.iloc[-1] - 10.0) < 0.1  # speed held
@@ -38,17 +38,17 @@ def test_dlc_54_kmh_completes():
     # match the controller's model; the default plant is checked in test_plant_closedloop.py.
     scenario = build_scenario(maneuver="dlc", speed=54.0, plant=str(PLANAR_FMU))
     s = run_closed_loop(scenario).summary
-    assert s["completed"] and s["max_abs_lateral_error_m"] < 0.15
+    assert s.completed and s.max_abs_lateral_error_m < 0.15
 
 
 def test_paper_steering_bound_at_54_kmh_saturates_without_crashing():
     # The 54 km/h double lane change needs about 4 deg of steering; 2.5 deg cannot track it.
     s = run_closed_loop(build_scenario(maneuver="dlc", speed=54.0, paper_bounds=True)).summary
-    assert s["completed"]
-    assert s["steering_bound_rad"] == pytest.approx(math.radians(2.5))
-    assert s["max_abs_steering_rad"] <= math.radians(2.5) + 1e-9
-    assert s["steering_saturated_steps"] > 10
-    assert s["max_abs_lateral_error_m"] > 0.2  # it cannot follow the path
+    assert s.completed
+    assert s.steering_bound_rad == pytest.approx(math.radians(2.5))
+    assert s.max_abs_steering_rad <= math.radians(2.5) + 1e-9
+    assert s.steering_saturated_steps > 10
+    assert s.max_abs_lateral_error_m > 0.2  # it cannot follow the path
 
 
 @pytest.mark.parametrize("maneuver", ["dlc", "lane_change", "circle", "iso3888_1"])
@@ -57,10 +57,10 @@ def test_every_maneuver_completes_at_both_speeds(maneuver, speed):
     # Bounds measured on the planar plant; the default plant: test_plant_closedloop.py.
     scenario = build_scenario(maneuver=maneuver, speed=speed, plant=str(PLANAR_FMU))
     s = run_closed_loop(scenario).summary
-    assert s["completed"], s["reason"]
-    assert s["qp_failures"] == 0
+    assert s.completed, s.reason
+    assert s.qp_failures == 0
     # the circle (R = 30 m) starts from a straight line: ay jumps to v^2/R at once
-    assert s["max_abs_lateral_error_m"] < (1.6 if maneuver == "circle" else 0.25)
+    assert s.max_abs_lateral_error_m < (1.6 if maneuver == "circle" else 0.25)
 
 
 def test_circle_steady_state_lateral_acceleration_is_v2_over_r():
@@ -73,11 +73,11 @@ def test_circle_steady_state_lateral_acceleration_is_v2_over_r():
 def test_diverging_run_stops_early_and_keeps_its_data(tmp_path):
     result = run_closed_loop(build_scenario(maneuver="dlc", speed=36.0, np=5, nc=1))
     s = result.summary
-    assert not s["completed"] and s["reason"].startswith("diverged")
-    assert s["simulated_time_s"] < 15.0
+    assert not s.completed and s.reason.startswith("diverged")
+    assert s.simulated_time_s < 15.0
     write_run(result, tmp_path, plots=False)  # plots: see test_outputs_name_units_...
     saved = json.loads((tmp_path / "summary.json").read_text())
-    assert saved["completed"] is False and saved["reason"] == s["reason"]
+    assert saved["completed"] is False and saved["reason"] == s.reason
     assert len(pd.read_csv(tmp_path / "timeseries.csv")) == len(result.timeseries)
 
 
@@ -95,7 +95,7 @@ def test_interrupted_run_returns_what_it_computed(monkeypatch):
     with pytest.raises(RunInterrupted) as stop:
         run_closed_loop(build_scenario(maneuver="dlc", speed=36.0))
     result = stop.value.result
-    assert result.summary["reason"] == "interrupted" and not result.summary["completed"]
+    assert result.summary.reason == "interrupted" and not result.summary.completed
     assert len(result.timeseries) == 40
 
 
@@ -159,7 +159,7 @@ def test_third_party_plant_closed_loop_through_mapping(third_party_fmu):
         speed=36.0,
     )
     s = run_closed_loop(scenario).summary
-    assert s["completed"] and s["max_abs_lateral_error_m"] < 0.3
+    assert s.completed and s.max_abs_lateral_error_m < 0.3
 
 
 def test_scenario_file_and_flag_overrides(tmp_path):
@@ -258,9 +258,9 @@ def test_spin_out_ends_as_diverged_not_as_an_exception():
     s = run_closed_loop(
         build_scenario(maneuver="dlc", speed=72.0, plant_parameters={"mu": 0.4})
     ).summary
-    assert not s["completed"]
-    assert s["reason"].startswith("diverged")
-    assert 0.0 < s["progress"] < 1.0
+    assert not s.completed
+    assert s.reason.startswith("diverged")
+    assert 0.0 < s.progress < 1.0
 
 
 def test_non_finite_plant_output_keeps_the_good_rows(monkeypatch):
@@ -275,10 +275,10 @@ def test_non_finite_plant_output_keeps_the_good_rows(monkeypatch):
     monkeypatch.setattr(MappedPlant, "read", read)
     result = run_closed_loop(build_scenario(maneuver="dlc", speed=36.0))
     s = result.summary
-    assert not s["completed"] and "not finite" in s["reason"]
+    assert not s.completed and "not finite" in s.reason
     assert len(result.timeseries) == 100
-    assert s["simulated_time_s"] == pytest.approx(99 * 0.05)
-    assert s["progress"] > 0.2
+    assert s.simulated_time_s == pytest.approx(99 * 0.05)
+    assert s.progress > 0.2
 
 
 def test_cli_out_path_that_is_a_file(tmp_path):
@@ -301,7 +301,7 @@ def test_outputs_name_units_the_failure_and_the_steering_bound(tmp_path):
     result = run_closed_loop(
         build_scenario(maneuver="dlc", speed=36.0, np=5, nc=1, paper_bounds=True)
     )
-    assert not result.summary["completed"]
+    assert not result.summary.completed
     assert run_title(result.summary).endswith("- NOT completed (diverged)")
     write_run(result, tmp_path)
     names = {p.name for p in tmp_path.iterdir()}
@@ -332,5 +332,5 @@ def test_the_scenario_file_example_of_the_docs_runs(tmp_path):
     scenario = load_scenario(tmp_path / "run.toml")
     assert scenario.maneuver == "circle" and scenario.maneuver_params == {"radius": 40.0}
     s = run_closed_loop(scenario).summary
-    assert s["completed"], s["reason"]
-    assert s["max_abs_lateral_error_m"] < 0.5
+    assert s.completed, s.reason
+    assert s.max_abs_lateral_error_m < 0.5

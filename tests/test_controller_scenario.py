@@ -99,8 +99,8 @@ def test_measured_wheel_angle_feeds_the_actuator_model(no_wheel_mapping):
     own, measured = (runs[m].timeseries["delta"].to_numpy()[:-1] for m in (no_wheel_mapping, None))
     assert np.abs(own - measured).max() > 2e-4  # measured 1.2e-3 rad
     for run in runs.values():
-        assert run.summary["max_abs_lateral_error_m"] < 0.15
-        assert run.summary["qp_failures"] == 0 and run.summary["qp_inaccurate"] == 0
+        assert run.summary.max_abs_lateral_error_m < 0.15
+        assert run.summary.qp_failures == 0 and run.summary.qp_inaccurate == 0
 
 
 def test_optional_outputs_serve_plants_with_and_without_them(vehicle_fmu, planar_fmu):

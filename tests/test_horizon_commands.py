@@ -39,7 +39,7 @@ def test_grid_equals_brute_force_loop_over_runs(tmp_path, study):
             maneuver="dlc", speed=36.0, np=row.np, nc=row.nc, plant=str(PLANAR_FMU)
         )
         s = run_closed_loop(scenario)
-        expected = s.summary["mean_abs_lateral_error_m"] + s.summary["mean_abs_yaw_error_rad"]
+        expected = s.summary.mean_abs_lateral_error_m + s.summary.mean_abs_yaw_error_rad
         assert row.completed
         assert row.fitness == pytest.approx(expected, rel=1e-12)
     best = json.loads((tmp_path / "best.json").read_text())

@@ -435,7 +435,7 @@ def test_closed_loop_dlc_positions_match_the_python_path(vehicle_fmu):
             assert isinstance(plant.plant._solver, NativeCVode) == (integrator == "native")
         finally:
             plant.plant.close()
-        assert result.summary["completed"]
+        assert result.summary.completed
         paths[integrator] = result.timeseries[["X", "Y"]].to_numpy()
     assert paths["python"].shape == paths["native"].shape
     assert np.abs(paths["native"] - paths["python"]).max() < 1e-4  # measured 1.3e-6 m

@@ -19,26 +19,26 @@ from cosim.closedloop.reference import example_paths
 def test_shipped_iso_centre_line_is_driven_to_the_end_like_the_built_in_course():
     from_file = run_closed_loop(build_scenario(path="iso3888_1", speed=36.0))
     s = from_file.summary
-    assert s["completed"] and s["reason"] == "reached the end of the path"
-    assert s["maneuver"] == "path" and s["path"].endswith("iso3888_1.csv")
+    assert s.completed and s.reason == "reached the end of the path"
+    assert s.maneuver == "path" and s.path.endswith("iso3888_1.csv")
     df = from_file.timeseries
     assert (df.X.iloc[0], df.Y.iloc[0]) == pytest.approx((-20.0, 0.0), abs=1e-9)
     assert df.X.iloc[-1] == pytest.approx(160.0, abs=0.6)
     built_in = run_closed_loop(build_scenario(maneuver="iso3888_1", speed=36.0)).summary
-    assert s["max_abs_lateral_error_m"] == pytest.approx(built_in["max_abs_lateral_error_m"],
+    assert s.max_abs_lateral_error_m == pytest.approx(built_in.max_abs_lateral_error_m,
                                                          rel=0.03)  # fmt: skip
-    assert s["max_abs_lateral_error_m"] < 0.1
+    assert s.max_abs_lateral_error_m < 0.1
 
 
 def test_shipped_circuit_lap_follows_its_speed_column():
     result = run_closed_loop(build_scenario(path="circuit"))
     s, df = result.summary, result.timeseries
     wp = read_waypoints(example_paths()["circuit"])
-    assert s["completed"]
+    assert s.completed
     lap = 332.86
     # one lap: its length covered (or its travel time at the target speeds), and no more
     assert 0.99 * lap < df.s.iloc[-1] - df.s.iloc[0] <= lap + 0.6
-    assert s["max_abs_lateral_error_m"] < 0.3
+    assert s.max_abs_lateral_error_m < 0.3
     assert (df.X.iloc[0], df.Y.iloc[0]) == pytest.approx((wp.x[0], wp.y[0]), abs=1e-9)
     assert math.hypot(df.X.iloc[-1] - wp.x[0], df.Y.iloc[-1] - wp.y[0]) < 3.0  # back at start
     controlled = df.dropna(subset=["v_target"])
@@ -46,7 +46,7 @@ def test_shipped_circuit_lap_follows_its_speed_column():
     assert 3.6 * controlled.v_target.max() == pytest.approx(wp.speed_kmh.max(), abs=0.5)
     # with the profile's v dv/ds as feed-forward the PI loop tracks it closely
     assert np.mean(np.abs(controlled.vx - controlled.v_target)) < 0.1  # m/s
-    assert s["speed_kmh"] == pytest.approx(wp.speed_kmh[0])
+    assert s.speed_kmh == pytest.approx(wp.speed_kmh[0])
 
 
 def test_a_moved_and_turned_path_gives_the_same_run_in_its_own_coordinates(tmp_path):
@@ -77,7 +77,7 @@ def test_scenario_file_path_is_relative_to_the_file(tmp_path):
     assert scenario.path == str((folder / "line.csv").resolve())
     assert scenario.maneuver == "path" and scenario.path_smoothing == 0.01
     result = run_closed_loop(scenario)
-    assert result.summary["completed"] and result.summary["max_abs_lateral_error_m"] < 0.01
+    assert result.summary.completed and result.summary.max_abs_lateral_error_m < 0.01
 
 
 def test_cli_run_path_and_inspect_path(tmp_path, capsys):
@@ -126,10 +126,10 @@ def test_closed_path_with_a_duration_keeps_lapping(tmp_path):
     # the planar plant: this checks lapping, not tracking through a steering lag
     more = run_closed_loop(build_scenario(path=str(ring), duration=24.0, plant=str(PLANAR_FMU)))
     df = more.timeseries
-    assert more.summary["completed"] and df.time.iloc[-1] == pytest.approx(24.0)
+    assert more.summary.completed and df.time.iloc[-1] == pytest.approx(24.0)
     assert df.s.iloc[-1] > 1.3 * lap
     on = df.dropna(subset=["v_target"])
     for lap_start in (0.0, lap):  # 25 km/h on the first half of each lap, 28 on the second
         assert np.allclose(on.v_target[on.s.between(lap_start + 5, lap_start + 58)], 25 / 3.6)
     assert np.allclose(on.v_target[on.s.between(66, 121)], 28 / 3.6)
-    assert more.summary["max_abs_lateral_error_m"] < 0.3
+    assert more.summary.max_abs_lateral_error_m < 0.3

@@ -159,13 +159,14 @@ def test_scheduled_run_records_horizons_and_switches(vehicle_fmu, tmp_path) -> N
     df, s = result.timeseries, result.summary
     controlled = df[df.delta.notna()]
     assert set(zip(controlled.np, controlled.nc, strict=True)) == {(20, 5), (25, 6)}
-    (switch,) = s["horizon_switches"]
-    assert switch["from"] == [20, 5] and switch["to"] == [25, 6] and switch["speed_kmh"] >= 46.0
-    assert np.max(np.abs(np.diff(controlled.delta))) <= s["steering_increment_bound_rad"] + 1e-12
+    (switch,) = s.horizon_switches
+    assert switch.from_horizons == (20, 5) and switch.to_horizons == (25, 6)
+    assert switch.speed_kmh >= 46.0
+    assert np.max(np.abs(np.diff(controlled.delta))) <= s.steering_increment_bound_rad + 1e-12
     out = write_run(result, tmp_path / "run")
     assert (out / "schedule.png").is_file()
     assert json.loads((out / "summary.json").read_text())["scenario"]["horizons"] == str(file)
-    assert math.isclose(s["steering_increment_bound_rad"], 0.0148)
+    assert math.isclose(s.steering_increment_bound_rad, 0.0148)
 
 
 def test_cli_tune_schedule_checks_its_file_before_tuning(tmp_path, capsys) -> None:

@@ -66,7 +66,7 @@ def test_closed_loop_follows_a_speed_step_along_s():
     # the planar plant: this checks the speed mechanism, not tracking through a steering lag
     scenario = build_scenario(maneuver="lane_change", speed_profile=table, plant=str(PLANAR_FMU))
     result = run_closed_loop(scenario)
-    assert result.summary["completed"]
+    assert result.summary.completed
     df = result.timeseries.dropna(subset=["v_target"])
     expected = np.where(df.s < 60.0, 10.0, np.where(df.s > 60.1, 15.0, np.nan))
     known = ~np.isnan(expected)
@@ -78,8 +78,8 @@ def test_closed_loop_follows_a_speed_step_along_s():
     assert abs(after.vx.iloc[-1] - 15.0) < 0.3
     # the car is still slow just after the step (the PI loop accelerates from there)
     assert df[df.s > 60.1].vx.iloc[0] < 10.2
-    assert result.summary["speed_kmh"] == pytest.approx(36.0)
-    assert result.summary["max_abs_lateral_error_m"] < 0.15
+    assert result.summary.speed_kmh == pytest.approx(36.0)
+    assert result.summary.max_abs_lateral_error_m < 0.15
 
 
 def test_speed_profile_from_a_scenario_file_and_conflicts(tmp_path):

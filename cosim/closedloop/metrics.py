@@ -1,79 +1,77 @@
-"""Summary metrics of a closed-loop run (the numbers of the paper's Tables 3 and 4 and more)."""
+"""Summary metrics of a closed-loop run (the numbers of the paper's Tables 3 and 4 and more),
+computed from the runner's numpy record (columns of :mod:`cosim.closedloop.timeseries`)."""
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any
+from dataclasses import dataclass
 
 import numpy as np
 
-from controller import MPCConfig
-from cosim.closedloop.scenario import Scenario
-
-if TYPE_CHECKING:
-    import pandas as pd
+from cosim.closedloop.timeseries import INDEX
 
 
-def _finite(series: pd.Series) -> np.ndarray:
-    values = series.to_numpy(dtype=float)
+def _finite(values: np.ndarray) -> np.ndarray:
     return values[np.isfinite(values)]
 
 
-def _max_abs(series: pd.Series) -> float | None:
-    values = _finite(series)
+def _max_abs(values: np.ndarray) -> float | None:
+    values = _finite(values)
     return float(np.max(np.abs(values))) if values.size else None
 
 
-def _mean_abs(series: pd.Series) -> float | None:
-    values = _finite(series)
+def _mean_abs(values: np.ndarray) -> float | None:
+    values = _finite(values)
     return float(np.mean(np.abs(values))) if values.size else None
 
 
-def _rms(series: pd.Series) -> float | None:
-    values = _finite(series)
+def _rms(values: np.ndarray) -> float | None:
+    values = _finite(values)
     return float(np.sqrt(np.mean(values**2))) if values.size else None
 
 
-def summarize(
-    frame: pd.DataFrame,
-    scenario: Scenario,
-    config: MPCConfig,
-    completed: bool,
-    reason: str,
-    wall_time_s: float,
-    qp_failures: int,
-) -> dict[str, Any]:
-    """Metrics over all recorded samples (every step's measurement, from t = 0 to the last
-    sample); a value that cannot be computed is ``None`` so the JSON stays valid."""
-    step_ms = frame["step_time_ms"].dropna().to_numpy()
-    simulated = float(frame["time"].iloc[-1]) if len(frame) else 0.0
-    controlled = frame["delta"].notna()
-    saturated = int(frame.loc[controlled, "saturated"].sum())
-    summary: dict[str, Any] = {
-        "maneuver": scenario.maneuver,
-        "speed_kmh": scenario.speed,
-        "np": config.np,
-        "nc": config.nc,
-        "T_s": config.T,
-        "completed": bool(completed),
-        "reason": reason,
-        "simulated_time_s": simulated,
-        "steps": int(controlled.sum()),
-        "max_abs_lateral_error_m": _max_abs(frame["lateral_error"]),
-        "rms_lateral_error_m": _rms(frame["lateral_error"]),
-        "mean_abs_lateral_error_m": _mean_abs(frame["lateral_error"]),
-        "max_abs_yaw_error_rad": _max_abs(frame["yaw_error"]),
-        "mean_abs_yaw_error_rad": _mean_abs(frame["yaw_error"]),
-        "max_abs_lateral_accel_mps2": _max_abs(frame["ay"]),
-        "max_abs_steering_rad": _max_abs(frame["delta"]),
-        "steering_bound_rad": config.delta_max,
-        "steering_saturated_steps": saturated,
-        "steering_saturated_fraction": saturated / max(int(controlled.sum()), 1),
-        "qp_failures": int(qp_failures),
-        "controller_step_median_ms": float(np.median(step_ms)) if step_ms.size else None,
-        "controller_step_p95_ms": float(np.percentile(step_ms, 95)) if step_ms.size else None,
-        "wall_time_s": wall_time_s,
-        "real_time_factor": simulated / wall_time_s if wall_time_s > 0 else None,
-        "plant": scenario.plant,
-        "mapping": scenario.mapping,
-    }
-    return summary
+@dataclass(frozen=True)
+class Metrics:
+    """The error, steering and timing metrics of a record (``None``: nothing to compute)."""
+
+    simulated_time_s: float
+    steps: int
+    max_abs_lateral_error_m: float | None
+    rms_lateral_error_m: float | None
+    mean_abs_lateral_error_m: float | None
+    max_abs_yaw_error_rad: float | None
+    mean_abs_yaw_error_rad: float | None
+    max_abs_lateral_accel_mps2: float | None
+    max_abs_steering_rad: float | None
+    steering_saturated_steps: int
+    steering_saturated_fraction: float
+    controller_step_median_ms: float | None
+    controller_step_p95_ms: float | None
+
+
+def measure(record: np.ndarray) -> Metrics:
+    """Metrics over all rows of ``record`` (one per sample; a row without a controller step
+    has ``delta`` NaN)."""
+
+    def col(name: str) -> np.ndarray:
+        return record[:, INDEX[name]]
+
+    step_ms = _finite(col("step_time_ms"))
+    controlled = ~np.isnan(col("delta"))
+    steps = int(controlled.sum())
+    saturated = int(np.count_nonzero(col("saturated")[controlled] == 1.0))
+    lateral, yaw = col("lateral_error"), col("yaw_error")
+    return Metrics(
+        simulated_time_s=float(col("time")[-1]) if len(record) else 0.0,
+        steps=steps,
+        max_abs_lateral_error_m=_max_abs(lateral),
+        rms_lateral_error_m=_rms(lateral),
+        mean_abs_lateral_error_m=_mean_abs(lateral),
+        max_abs_yaw_error_rad=_max_abs(yaw),
+        mean_abs_yaw_error_rad=_mean_abs(yaw),
+        max_abs_lateral_accel_mps2=_max_abs(col("ay")),
+        max_abs_steering_rad=_max_abs(col("delta")),
+        steering_saturated_steps=saturated,
+        steering_saturated_fraction=saturated / max(steps, 1),
+        controller_step_median_ms=float(np.median(step_ms)) if step_ms.size else None,
+        controller_step_p95_ms=float(np.percentile(step_ms, 95)) if step_ms.size else None,
+    )

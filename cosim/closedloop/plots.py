@@ -19,6 +19,7 @@ if TYPE_CHECKING:
     from matplotlib.axes import Axes
 
     from cosim.closedloop.runner import RunResult
+    from cosim.closedloop.summary import RunSummary
 
 PANELS = {
     "path": ("X (m)", "Y (m)"),
@@ -34,11 +35,11 @@ _COLUMN = {"lateral_error": "lateral_error", "yaw_error": "yaw_error", "steering
 _SCALE = {"yaw_error": math.degrees(1.0), "steering": math.degrees(1.0), "speed": 3.6}
 
 
-def _status(summary: dict[str, Any]) -> str:
+def _status(summary: RunSummary) -> str:
     """'' for a completed run, else a short 'NOT completed: <reason>'."""
-    if summary.get("completed", True):
+    if summary.completed:
         return ""
-    reason = str(summary.get("reason", "")).split(":")[0]
+    reason = summary.reason.split(":")[0]
     return f"NOT completed ({reason})" if reason else "NOT completed"
 
 
@@ -77,9 +78,9 @@ def _frames(runs: Sequence[tuple[str, Any]]) -> tuple[list[tuple[str, pd.DataFra
             continue
         status = _status(summary)
         frames.append((f"{label} - {status}" if status else label, run.timeseries))
-        if not marks and summary.get("steering_bound_rad") is not None:
-            marks = {"steering_bound_deg": round(math.degrees(summary["steering_bound_rad"]), 6),
-                     "target_speed_kmh": summary.get("speed_kmh")}  # fmt: skip
+        if not marks:
+            marks = {"steering_bound_deg": round(math.degrees(summary.steering_bound_rad), 6),
+                     "target_speed_kmh": summary.speed_kmh}  # fmt: skip
     return frames, marks
 
 
@@ -116,11 +117,10 @@ def plot_runs(
     return written
 
 
-def run_title(summary: dict[str, Any]) -> str:
+def run_title(summary: RunSummary) -> str:
     """'dlc at 54 km/h, Np = 20, Nc = 5' plus ' - NOT completed (diverged)' for a failed run."""
     title = (
-        f"{summary['maneuver']} at {summary['speed_kmh']:g} km/h, "
-        f"Np = {summary['np']}, Nc = {summary['nc']}"
+        f"{summary.maneuver} at {summary.speed_kmh:g} km/h, Np = {summary.np}, Nc = {summary.nc}"
     )
     status = _status(summary)
     return f"{title} - {status}" if status else title

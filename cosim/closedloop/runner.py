@@ -16,16 +16,18 @@ import math
 import sys
 import time
 from collections import deque
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from controller import LTVMPC, SpeedController, wrap_angle
+from controller import LTVMPC, MPCConfig, SpeedController, wrap_angle
 from controller.schedule import HorizonSchedule, ScheduledMPC
-from cosim.closedloop.metrics import summarize
-from cosim.closedloop.reference import run_reference
+from cosim.closedloop import timeseries as ts
+from cosim.closedloop.metrics import measure
+from cosim.closedloop.reference import RunReference, run_reference
 from cosim.closedloop.scenario import Scenario
+from cosim.closedloop.summary import HorizonSwitch, RunSummary
 from cosim.errors import FMUError, ScenarioError
 from cosim.plant import MappedPlant, open_plant
 from cosim.schedule import load_schedule
@@ -33,23 +35,29 @@ from cosim.schedule import load_schedule
 if TYPE_CHECKING:
     import pandas as pd
 
-COLUMNS = [
-    "time", "X", "Y", "psi", "vx", "vy", "r", "ay", "delta", "longitudinal", "s",
-    "X_ref", "Y_ref", "psi_ref", "lateral_error", "yaw_error", "slack", "saturated",
-    "qp_solved", "qp_iterations", "solve_time_ms", "step_time_ms", "v_target", "delta_wheel",
-    "np", "nc",
-]  # fmt: skip
 MAX_STEPS = 2_000_000
 MAX_QP_FAILURE_FRACTION = 0.25  # a run whose QP failed more often is not "completed"
 
 
 @dataclass
 class RunResult:
-    """A closed-loop run: the time series (one row per step) and its summary metrics."""
+    """A closed-loop run: its record (one row per sample, columns of
+    :data:`cosim.closedloop.timeseries.COLUMNS`), the QP status of each controller step, the
+    summary metrics and the scenario. :attr:`timeseries`, the record as a pandas table, is
+    built on first access (so a tuning worker reading :attr:`summary` never imports pandas)."""
 
-    timeseries: pd.DataFrame
-    summary: dict[str, Any]
+    record: np.ndarray
+    statuses: list[str]
+    summary: RunSummary
     scenario: Scenario
+    _frame: pd.DataFrame | None = field(default=None, repr=False, compare=False)
+
+    @property
+    def timeseries(self) -> pd.DataFrame:
+        """The record as a table, plus the text column ``qp_status``."""
+        if self._frame is None:
+            self._frame = ts.to_frame(self.record, self.statuses)
+        return self._frame
 
 
 class RunInterrupted(KeyboardInterrupt):
@@ -80,139 +88,203 @@ def _speed_controller(scenario: Scenario, plant: MappedPlant, T: float) -> Speed
         raise ScenarioError(f"speed_control: {exc}") from None
 
 
+def _duration(scenario: Scenario, reference: RunReference) -> float:
+    """Simulated time [s] the run may take: the scenario's, one lap, or 1.5x the path's."""
+    path, profile = reference.path, reference.speed
+    if scenario.duration is not None:
+        return scenario.duration
+    if path.closed:
+        return profile.travel_time(reference.start_s, reference.start_s + path.length)
+    return 1.5 * profile.travel_time(0.0, path.length) + 10.0
+
+
+@dataclass
+class _Loop:
+    """What the loop hands back: rows filled, QP statuses, and how the run ended."""
+
+    n_rows: int = 0
+    statuses: list[str] = field(default_factory=list)
+    completed: bool = False
+    reason: str = "time limit reached before the end of the path"
+    interrupted: bool = False
+
+
 def run_closed_loop(scenario: Scenario, plant: MappedPlant | None = None) -> RunResult:
     """Run ``scenario``; pass an open ``plant`` (:func:`cosim.plant.open_plant`) to reuse it."""
     config = scenario.mpc_config()
     reference = run_reference(scenario)
-    path, profile = reference.path, reference.speed
-    own_plant = plant is None
-    if own_plant:
-        plant = open_plant(scenario.plant, scenario.mapping, interface=scenario.interface)
-    T = config.T
-    v_target = profile(reference.start_s)
-    if scenario.duration is not None:
-        duration = scenario.duration
-    elif path.closed:
-        duration = profile.travel_time(reference.start_s, reference.start_s + path.length)
-    else:
-        duration = 1.5 * profile.travel_time(0.0, path.length) + 10.0
-    n_max = int(math.ceil(duration / T - 1e-9))
+    duration = _duration(scenario, reference)
+    n_max = int(math.ceil(duration / config.T - 1e-9))
     if n_max > MAX_STEPS:
         raise ScenarioError(
             f"duration {duration:g} s is {n_max} controller steps; at most {MAX_STEPS} allowed"
         )
     mpc, schedule = _controller(scenario, config)
+    own_plant = plant is None
+    if own_plant:
+        plant = open_plant(scenario.plant, scenario.mapping, interface=scenario.interface)
+    record = np.full((n_max + 1, len(ts.COLUMNS)), np.nan)
+    wall_start = time.perf_counter()
+    try:
+        loop = _run_loop(scenario, config, reference, plant, mpc, schedule, record)
+    finally:
+        wall = time.perf_counter() - wall_start
+        if own_plant:
+            plant.close()
+    record = record[: loop.n_rows]
+    steps = int(np.count_nonzero(~np.isnan(record[:, ts.INDEX["delta"]])))
+    if loop.completed and mpc.failures > MAX_QP_FAILURE_FRACTION * max(steps, 1):
+        loop.completed = False
+        loop.reason = f"controller failed: {mpc.failures} of {steps} QP solves failed"
+    summary = _summary(scenario, config, reference, plant, mpc, schedule, record, loop, wall)
+    result = RunResult(record, loop.statuses, summary, scenario)
+    if loop.interrupted:
+        raise RunInterrupted(result)
+    return result
+
+
+def _run_loop(
+    scenario: Scenario, config: MPCConfig, reference: RunReference, plant: MappedPlant,
+    mpc: LTVMPC | ScheduledMPC, schedule: HorizonSchedule | None, record: np.ndarray,
+) -> _Loop:  # fmt: skip
+    """The per-step loop; fills ``record`` row by row (Ctrl-C ends it, rows kept)."""
+    loop = _Loop()
+    path, profile, T = reference.path, reference.speed, config.T
+    n_max = len(record) - 1
+    project, sample, closed, length = path.project, path.sample, path.closed, path.length
+    to_path_frame = reference.to_path_frame
+    constant_speed = profile(reference.start_s) if profile.is_constant else None
+    check_end = not closed
+    timed = scenario.duration is not None or closed
+    lap = scenario.duration is None and closed
+    max_lateral, v_min = scenario.max_lateral_error, config.v_min
     speed_ctrl = _speed_controller(scenario, plant, T)
+    command_speed = speed_ctrl.command if plant.has_longitudinal else None
+    fixed_horizons = (config.np, config.nc)
     # the master delays the applied steering by whole samples (a real transport delay)
     in_flight = deque([0.0] * scenario.steering_delay_steps)
     wheel_index = _index(plant.extra_outputs, "delta_wheel")
-    wheel = None
-    warned = False
-    rows = np.full((n_max + 1, len(COLUMNS)), np.nan)
-    statuses: list[str] = []
-    completed, reason = False, "time limit reached before the end of the path"
-    wall_start = time.perf_counter()
-    k, n_rows = 0, 0
+    wheel, warned = None, False
+    statuses = loop.statuses
     try:
-        y = reference.to_path_frame(plant.start(v_target, scenario.plant_parameters))
+        y = to_path_frame(plant.start(profile(reference.start_s), scenario.plant_parameters))
         if wheel_index is not None:
             wheel = float(plant.read_extra()[wheel_index])
-        s = path.project(y[0], y[1], None).s
-        s_start = s
+        s = s_start = project(y[0], y[1], None).s
+        apply, step_plant, read = plant.apply, plant.step, plant.read
         for k in range(n_max + 1):
-            if not np.all(np.isfinite(y)):
-                reason = f"diverged: plant output is not finite at t = {k * T:.2f} s"
+            t = k * T
+            if not np.isfinite(y).all():
+                loop.reason = f"diverged: plant output is not finite at t = {t:.2f} s"
                 break
-            n_rows = k + 1
-            proj = path.project(y[0], y[1], s)  # yaw error from the one sample below
-            s = proj.s
-            x_ref, y_ref, psi_ref, _ = path.sample(s)
-            row = rows[k]
-            row[0] = k * T
-            row[1:8] = y
-            yaw_error = float(wrap_angle(y[2] - psi_ref))
-            row[10:16] = (s, x_ref, y_ref, psi_ref, proj.lateral_error, yaw_error)
-            if abs(proj.lateral_error) > scenario.max_lateral_error:
-                reason = (
-                    f"diverged: |lateral error| {abs(proj.lateral_error):.2f} m > "
-                    f"{scenario.max_lateral_error:g} m at t = {k * T:.2f} s"
+            loop.n_rows = k + 1
+            X, Y, psi, vx = y[0], y[1], y[2], y[3]
+            proj = project(X, Y, s)  # yaw error from the one sample below
+            s, lateral = proj.s, proj.lateral_error
+            x_ref, y_ref, psi_ref, _ = sample(s)
+            row = record[k]
+            row[ts.TIME] = t
+            row[ts.PLANT] = y
+            yaw_error = wrap_angle(psi - psi_ref)
+            row[ts.TRACKING] = (s, x_ref, y_ref, psi_ref, lateral, yaw_error)
+            if abs(lateral) > max_lateral:
+                loop.reason = (
+                    f"diverged: |lateral error| {abs(lateral):.2f} m > {max_lateral:g} m "
+                    f"at t = {t:.2f} s"
                 )
                 break
-            if not path.closed and s >= path.length - 1e-6:
-                completed, reason = True, "reached the end of the path"
+            if check_end and s >= length - 1e-6:
+                loop.completed, loop.reason = True, "reached the end of the path"
                 break
-            if scenario.duration is not None or path.closed:
-                lapped = scenario.duration is None and s - s_start >= path.length
-                if k == n_max or (path.closed and lapped):
-                    completed, reason = True, "run duration reached"
-                    break
+            if timed and (k == n_max or (lap and s - s_start >= length)):
+                loop.completed, loop.reason = True, "run duration reached"
+                break
             if k == n_max:
                 break
-            if y[3] < config.v_min:
-                reason = (
-                    f"diverged: vx = {y[3]:.2f} m/s at t = {k * T:.2f} s "
-                    "(the vehicle spun or stopped)"
+            if vx < v_min:
+                loop.reason = (
+                    f"diverged: vx = {vx:.2f} m/s at t = {t:.2f} s (the vehicle spun or stopped)"
                 )
                 break
-            state = np.array([y[4], y[3], y[2], y[5], y[1], y[0]])
-            step = mpc.step(state, path, s, delta_wheel=wheel)
-            row[24:26] = mpc.horizons if schedule else (config.np, config.nc)
-            if schedule and schedule.containing(3.6 * y[3]) is None and not warned:
-                warned = _warn_outside(scenario.horizons, schedule, 3.6 * y[3], k * T)
-            v_target, a_target = profile(s), profile.slope(s) * y[3]
-            command = (
-                speed_ctrl.command(y[3], v_target, a_target) if plant.has_longitudinal else 0.0
-            )
-            row[8:10] = (step.delta, command)
-            row[22] = v_target
-            row[23] = np.nan if wheel is None else wheel
-            row[16:22] = (
+            step = mpc.step(y[ts.STATE_FROM_OUTPUTS], path, s, delta_wheel=wheel)
+            if schedule:
+                row[ts.HORIZONS] = mpc.horizons
+                if not warned and schedule.containing(3.6 * vx) is None:
+                    warned = _warn_outside(scenario.horizons, schedule, 3.6 * vx, t)
+            else:
+                row[ts.HORIZONS] = fixed_horizons
+            if constant_speed is None:
+                v_target, a_target = profile(s), profile.slope(s) * vx
+            else:
+                v_target, a_target = constant_speed, 0.0
+            command = command_speed(vx, v_target, a_target) if command_speed else 0.0
+            row[ts.COMMANDS] = (step.delta, command)
+            row[ts.V_TARGET] = v_target
+            row[ts.DELTA_WHEEL] = np.nan if wheel is None else wheel
+            row[ts.QP] = (
                 step.slack, step.saturated, step.solved, step.iterations,
                 1e3 * step.solve_time_s, 1e3 * step.step_time_s,
             )  # fmt: skip
             statuses.append(step.status)
             in_flight.append(step.delta)
             try:
-                plant.apply(in_flight.popleft(), command)
-                plant.step(T)
-                y = reference.to_path_frame(plant.read())
+                apply(in_flight.popleft(), command)
+                step_plant(T)
+                y = to_path_frame(read())
                 if wheel_index is not None:
                     wheel = float(plant.read_extra()[wheel_index])
             except FMUError as exc:
-                reason = f"plant failed: {exc}"
+                loop.reason = f"plant failed: {exc}"
                 break
     except KeyboardInterrupt:
-        reason = "interrupted"
-        interrupted = True
-    else:
-        interrupted = False
-    finally:
-        wall = time.perf_counter() - wall_start
-        if own_plant:
-            plant.close()
-    import pandas as pd  # here, not at import: a worker importing the loop stays light
+        loop.reason, loop.interrupted = "interrupted", True
+    return loop
 
-    frame = pd.DataFrame(rows[:n_rows], columns=COLUMNS)
-    frame["saturated"] = frame["saturated"] == 1.0
-    frame["qp_solved"] = frame["qp_solved"] == 1.0
-    frame["qp_status"] = statuses + [""] * (len(frame) - len(statuses))
-    controlled = int(frame["delta"].notna().sum())
-    if completed and mpc.failures > MAX_QP_FAILURE_FRACTION * max(controlled, 1):
-        completed = False
-        reason = f"controller failed: {mpc.failures} of {controlled} QP solves failed"
-    summary = summarize(frame, scenario, config, completed, reason, wall, mpc.failures)
-    summary["progress"] = _progress(frame, path, scenario, duration)
-    if not profile.is_constant:
-        summary["speed_kmh"] = 3.6 * profile(reference.start_s)  # the start's target
-    summary["path"] = scenario.path
-    summary["longitudinal_kind"] = plant.longitudinal_kind if plant.has_longitudinal else None
-    summary["qp_inaccurate"] = mpc.inaccurate
+
+def _summary(
+    scenario: Scenario, config: MPCConfig, reference: RunReference, plant: MappedPlant,
+    mpc: LTVMPC | ScheduledMPC, schedule: HorizonSchedule | None, record: np.ndarray,
+    loop: _Loop, wall: float,
+) -> RunSummary:  # fmt: skip
+    """The run's :class:`RunSummary` from its record and how it ended."""
+    metrics = measure(record)
+    profile = reference.speed
+    scheduled: dict[str, Any] = {}
     if schedule is not None:
-        _schedule_summary(summary, scenario.horizons, schedule, mpc, T)
-    result = RunResult(frame, summary, scenario)
-    if interrupted:
-        raise RunInterrupted(result)
-    return result
+        scheduled = _schedule_summary(scenario.horizons, schedule, mpc, config.T)
+    return RunSummary(
+        maneuver=scenario.maneuver,
+        speed_kmh=scenario.speed if profile.is_constant else 3.6 * profile(reference.start_s),
+        np=scheduled.pop("np", config.np),
+        nc=scheduled.pop("nc", config.nc),
+        T_s=config.T,
+        completed=bool(loop.completed),
+        reason=loop.reason,
+        simulated_time_s=metrics.simulated_time_s,
+        steps=metrics.steps,
+        max_abs_lateral_error_m=metrics.max_abs_lateral_error_m,
+        rms_lateral_error_m=metrics.rms_lateral_error_m,
+        mean_abs_lateral_error_m=metrics.mean_abs_lateral_error_m,
+        max_abs_yaw_error_rad=metrics.max_abs_yaw_error_rad,
+        mean_abs_yaw_error_rad=metrics.mean_abs_yaw_error_rad,
+        max_abs_lateral_accel_mps2=metrics.max_abs_lateral_accel_mps2,
+        max_abs_steering_rad=metrics.max_abs_steering_rad,
+        steering_bound_rad=config.delta_max,
+        steering_saturated_steps=metrics.steering_saturated_steps,
+        steering_saturated_fraction=metrics.steering_saturated_fraction,
+        qp_failures=int(mpc.failures),
+        controller_step_median_ms=metrics.controller_step_median_ms,
+        controller_step_p95_ms=metrics.controller_step_p95_ms,
+        wall_time_s=wall,
+        real_time_factor=metrics.simulated_time_s / wall if wall > 0 else None,
+        plant=scenario.plant,
+        mapping=scenario.mapping,
+        progress=_progress(record, reference, scenario, _duration(scenario, reference)),
+        path=scenario.path,
+        longitudinal_kind=plant.longitudinal_kind if plant.has_longitudinal else None,
+        qp_inaccurate=mpc.inaccurate,
+        **scheduled,
+    )
 
 
 def _controller(
@@ -237,36 +309,40 @@ def _warn_outside(file: str, schedule: HorizonSchedule, speed_kmh: float, t: flo
 
 
 def _schedule_summary(
-    summary: dict[str, Any], file: str, schedule: HorizonSchedule, mpc: ScheduledMPC, T: float
-) -> None:
-    """Horizons of a scheduled run: the file, the bands used and every switch."""
-    summary["horizons"] = file
-    summary["steering_increment_bound_rad"] = mpc.controllers[0].config.ddelta_max
-    nps = sorted({b.np for b in schedule.bands})
-    ncs = sorted({b.nc for b in schedule.bands})
-    summary["np"] = "/".join(map(str, nps))
-    summary["nc"] = "/".join(map(str, ncs))
-    summary["horizon_switches"] = [
-        {
-            "time_s": sw.step * T,
-            "speed_kmh": sw.speed_kmh,
-            "from": [schedule.bands[sw.band_from].np, schedule.bands[sw.band_from].nc],
-            "to": [schedule.bands[sw.band_to].np, schedule.bands[sw.band_to].nc],
-        }  # fmt: skip
-        for sw in mpc.switches
-    ]
+    file: str, schedule: HorizonSchedule, mpc: ScheduledMPC, T: float
+) -> dict[str, Any]:
+    """Horizons of a scheduled run: the file, the bands' Np and Nc, and every switch."""
+    bands = schedule.bands
+    return {
+        "horizons": file,
+        "steering_increment_bound_rad": mpc.controllers[0].config.ddelta_max,
+        "np": "/".join(map(str, sorted({b.np for b in bands}))),
+        "nc": "/".join(map(str, sorted({b.nc for b in bands}))),
+        "horizon_switches": tuple(
+            HorizonSwitch(
+                time_s=sw.step * T,
+                speed_kmh=sw.speed_kmh,
+                from_horizons=(bands[sw.band_from].np, bands[sw.band_from].nc),
+                to_horizons=(bands[sw.band_to].np, bands[sw.band_to].nc),
+            )  # fmt: skip
+            for sw in mpc.switches
+        ),
+    }
 
 
 def _index(names: tuple[str, ...], name: str) -> int | None:
     return names.index(name) if name in names else None
 
 
-def _progress(frame: pd.DataFrame, path: Any, scenario: Scenario, duration: float) -> float:
+def _progress(
+    record: np.ndarray, reference: RunReference, scenario: Scenario, duration: float
+) -> float:
     """Fraction of the run covered: of the path length (open paths) or of the duration."""
-    if len(frame) == 0 or not np.isfinite(frame["s"].iloc[-1]):
+    if len(record) == 0 or not np.isfinite(record[-1, ts.INDEX["s"]]):
         return 0.0
+    path = reference.path
     if path.closed or scenario.duration is not None:
-        return min(float(frame["time"].iloc[-1]) / duration, 1.0)
-    s = frame["s"].to_numpy()
+        return min(float(record[-1, ts.TIME]) / duration, 1.0)
+    s = record[:, ts.INDEX["s"]]
     covered = (s[-1] - s[0]) / max(path.length - s[0], 1e-9)
     return float(min(max(covered, 0.0), 1.0))
