@@ -12,14 +12,16 @@ from __future__ import annotations
 from collections.abc import Callable, Sequence
 from dataclasses import replace
 from pathlib import Path
-
-import pandas as pd
+from typing import TYPE_CHECKING
 
 from cosim.closedloop import Scenario, run_closed_loop
 from cosim.closedloop.summary import RunSummary
 from cosim.output_dir import create_output_dir
 from cosim.perturbations import PerturbationSet
 from cosim.plant import open_plant
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 __all__ = ["run_robustness", "write_robustness"]
 
@@ -61,11 +63,11 @@ def run_robustness(
                 report(_line(rows[-1]))
     except KeyboardInterrupt:
         if rows:
-            write_robustness(pd.DataFrame(rows, columns=TABLE_COLUMNS), out)
+            write_robustness(_table(rows), out)
         raise
     finally:
         plant.close()
-    table = pd.DataFrame(rows, columns=TABLE_COLUMNS)
+    table = _table(rows)
     write_robustness(table, out)
     return table
 
@@ -96,6 +98,12 @@ def _line(row: dict) -> str:
 
 def _fmt(value: float | None) -> str:
     return "n/a" if value is None else f"{value:.4f}"
+
+
+def _table(rows: list[dict]) -> pd.DataFrame:
+    import pandas as pd  # here, not at import: a bad argument is rejected without it
+
+    return pd.DataFrame(rows, columns=TABLE_COLUMNS)
 
 
 def write_robustness(table: pd.DataFrame, out_dir: str | Path) -> list[Path]:

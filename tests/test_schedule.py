@@ -13,6 +13,7 @@ from controller import LTVMPC, MPCConfig, make_maneuver
 from controller.schedule import HorizonBand, HorizonSchedule, ScheduledMPC
 from controller.simulate import bicycle_plant_rhs
 from cosim.cli import main
+from cosim.closedloop.summary import RunSummary
 from cosim.errors import ScenarioError
 from cosim.schedule import load_schedule, write_schedule
 
@@ -165,7 +166,12 @@ def test_scheduled_run_records_horizons_and_switches(vehicle_fmu, tmp_path) -> N
     assert np.max(np.abs(np.diff(controlled.delta))) <= s.steering_increment_bound_rad + 1e-12
     out = write_run(result, tmp_path / "run")
     assert (out / "schedule.png").is_file()
-    assert json.loads((out / "summary.json").read_text())["scenario"]["horizons"] == str(file)
+    saved = json.loads((out / "summary.json").read_text())
+    assert saved["scenario"]["horizons"] == str(file) and saved["horizon_switches"][0]["from"] == [
+        20,
+        5,
+    ]
+    assert RunSummary.from_dict(saved) == s
     assert math.isclose(s.steering_increment_bound_rad, 0.0148)
 
 
