@@ -26,6 +26,7 @@ function, the variables involved and the FMU.
 
 from __future__ import annotations
 
+import ctypes
 import logging
 import math
 import os
@@ -34,6 +35,8 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from fmpy.fmi2 import fmi2ValueReference
+from fmpy.fmi3 import fmi3ValueReference
 from fmpy.simulation import instantiate_fmu, settable_in_instantiated
 
 from cosim.errors import FMUError
@@ -60,6 +63,14 @@ def _accessor(fmi3: bool, var_type: str) -> str:
     if var_type == "Enumeration":
         return "Int64" if fmi3 else "Integer"
     return var_type
+
+
+def _describe(names: Sequence[str], values: Sequence[Any]) -> str:
+    """'steer = 0.01, torque = 50' for an error message."""
+    return ", ".join(
+        f"{n} = {v:.6g}" if isinstance(v, float) else f"{n} = {v!r}"
+        for n, v in zip(names, values, strict=True)
+    )
 
 
 def _as_type(var_type: str, value: float) -> Any:
@@ -102,6 +113,7 @@ class FMUPlant:
         self._inputs_changed = False
         self._last_inputs: tuple | None = None
         self._plans: dict[tuple, list] = {}
+        self._direct: dict[tuple, tuple | None] = {}
         self._first_samples: dict[tuple, np.ndarray] = {}
         self._reinstantiate = False
         self._used = False
@@ -152,6 +164,24 @@ class FMUPlant:
             self._plans[references] = plan
         return plan
 
+    def _direct_plan(self, references: tuple) -> tuple | None:
+        """For references that are all continuous 64-bit floats (one FMI call, no event
+        mode): ``(value references as a C array, count, names, get call, set call)``, so the
+        per-step get and set call the FMI function without FMPy's per-call list conversions;
+        ``None`` for any other mix (the general path)."""
+        if references in self._direct:
+            return self._direct[references]
+        plan = self._plan(references)
+        direct = None
+        if len(plan) == 1 and plan[0][0] in ("Real", "Float64") and not plan[0][1]:
+            _, _, vrs, _, names = plan[0]
+            vr_type = fmi3ValueReference if self.fmi3 else fmi2ValueReference
+            get_set = ("GetFloat64", "SetFloat64") if self.fmi3 else ("GetReal", "SetReal")
+            calls = tuple(self._prefix + call for call in get_set)
+            direct = ((vr_type * len(vrs))(*vrs), len(vrs), tuple(names), *calls)
+        self._direct[references] = direct
+        return direct
+
     def _failure(self, call: str, what: str, exc: Exception) -> FMUError:
         function = getattr(exc, "function", None) or call
         detail = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
@@ -171,16 +201,22 @@ class FMUPlant:
             raise self._failure(call, what, exc) from None
 
     def _set_typed(self, suffix: str, vrs: list, values: list, names: list) -> None:
-        what = ", ".join(
-            f"{n} = {v:.6g}" if isinstance(v, float) else f"{n} = {v!r}"
-            for n, v in zip(names, values, strict=True)
-        )
-        self._fmi(f"{self._prefix}Set{suffix}", getattr(self.fmu, f"set{suffix}"), vrs, values,
-                  what=what)  # fmt: skip
+        try:
+            getattr(self.fmu, f"set{suffix}")(vrs, values)
+        except FMUError:
+            raise
+        except Exception as exc:
+            raise self._failure(
+                f"{self._prefix}Set{suffix}", _describe(names, values), exc
+            ) from None
 
     def _get_typed(self, suffix: str, vrs: list, names: Sequence[str]) -> list:
-        return self._fmi(f"{self._prefix}Get{suffix}", getattr(self.fmu, f"get{suffix}"), vrs,
-                         what=", ".join(names))  # fmt: skip
+        try:
+            return getattr(self.fmu, f"get{suffix}")(vrs)
+        except FMUError:
+            raise
+        except Exception as exc:
+            raise self._failure(f"{self._prefix}Get{suffix}", ", ".join(names), exc) from None
 
     def _set_named(self, values: Mapping[str, Any]) -> None:
         """Set start values of any supported type by name."""
@@ -219,6 +255,7 @@ class FMUPlant:
         self._close_solver()
         self._free()
         self._plans.clear()
+        self._direct.clear()
         self.fmu = self._instantiate()
 
     def start(
@@ -446,8 +483,14 @@ class FMUPlant:
         Only a change of value marks the integrator for re-initialisation; in Model Exchange
         a changed discrete input is set in event mode."""
         self._check_open()
-        key = (tuple(references), tuple(float(v) for v in values))
+        key = (tuple(references), tuple(map(float, values)))
         if key == self._last_inputs:
+            return
+        direct = self._direct_plan(key[0])
+        if direct is not None:
+            self._set_direct(direct, key[1])
+            self._last_inputs = key
+            self._inputs_changed = True
             return
         discrete = []
         for suffix, is_discrete, vrs, positions, names in self._plan(key[0]):
@@ -461,10 +504,37 @@ class FMUPlant:
         self._last_inputs = key
         self._inputs_changed = True
 
+    def _set_direct(self, direct: tuple, values: tuple[float, ...]) -> None:
+        vrs, n, names, _, call = direct
+        fmu = self.fmu
+        try:
+            if self.fmi3:
+                fmu.fmi3SetFloat64(fmu.component, vrs, n, (ctypes.c_double * n)(*values), n)
+            else:
+                fmu.fmi2SetReal(fmu.component, vrs, n, (ctypes.c_double * n)(*values))
+        except Exception as exc:
+            raise self._failure(call, _describe(names, values), exc) from None
+
+    def _get_direct(self, direct: tuple) -> np.ndarray:
+        vrs, n, names, call, _ = direct
+        fmu, values = self.fmu, (ctypes.c_double * n)()
+        try:
+            if self.fmi3:
+                fmu.fmi3GetFloat64(fmu.component, vrs, n, values, n)
+            else:
+                fmu.fmi2GetReal(fmu.component, vrs, n, values)
+        except Exception as exc:
+            raise self._failure(call, ", ".join(names), exc) from None
+        return np.frombuffer(values)
+
     def get(self, references: Sequence[int]) -> np.ndarray:
         """Current values of real variables by value reference."""
         self._check_open()
-        plan = self._plan(tuple(references))
+        references = tuple(references)
+        direct = self._direct_plan(references)
+        if direct is not None:
+            return self._get_direct(direct)
+        plan = self._plan(references)
         if len(plan) == 1:
             suffix, _, vrs, _, names = plan[0]
             return np.asarray(self._get_typed(suffix, vrs, names), dtype=float)

@@ -35,7 +35,7 @@ class MappedPlant:
         }
         inputs = [n for n in ("steering", "longitudinal") if n in mapping.inputs]
         self._input_signals = [mapping.inputs[n] for n in inputs]
-        self._input_refs = plant.references(s.name for s in self._input_signals)
+        self._input_refs = tuple(plant.references(s.name for s in self._input_signals))
         self.has_longitudinal = "longitudinal" in mapping.inputs
         self._measured = [n for n in OUTPUTS if n in mapping.outputs]
         self._index = {n: i for i, n in enumerate(self._measured)}
@@ -45,7 +45,7 @@ class MappedPlant:
         )
         # one FMU read a sample: the canonical outputs, then the optional extras
         read = [*self._measured, *self.extra_outputs]
-        self._output_refs = plant.references(mapping.outputs[n].name for n in read)
+        self._output_refs = tuple(plant.references(mapping.outputs[n].name for n in read))
         self._scale = np.array([mapping.outputs[n].scale for n in read])
         self._offset = np.array([mapping.outputs[n].offset for n in read])
         self._extras = np.full(len(self.extra_outputs), np.nan)
@@ -86,9 +86,11 @@ class MappedPlant:
 
     def apply(self, steering: float, longitudinal: float | None = None) -> None:
         """Set the canonical inputs (converted to the plant's units)."""
-        values = [self._input_signals[0].to_plant(steering)]
+        signals = self._input_signals
         if self.has_longitudinal:
-            values.append(self._input_signals[1].to_plant(longitudinal or 0.0))
+            values = (signals[0].to_plant(steering), signals[1].to_plant(longitudinal or 0.0))
+        else:
+            values = (signals[0].to_plant(steering),)
         self.plant.set_inputs(self._input_refs, values)
 
     def close(self) -> None:
