@@ -151,7 +151,7 @@ def _run_loop(
     loop = _Loop()
     path, profile, T = reference.path, reference.speed, config.T
     n_max = len(record) - 1
-    project, sample, closed, length = path.project, path.sample, path.closed, path.length
+    project, sample, closed, length = path.project, path.sample_table, path.closed, path.length
     to_path_frame = reference.to_path_frame
     constant_speed = profile(reference.start_s) if profile.is_constant else None
     check_end = not closed
@@ -174,14 +174,15 @@ def _run_loop(
         apply, step_plant, read = plant.apply, plant.step, plant.read
         for k in range(n_max + 1):
             t = k * T
-            if not np.isfinite(y).all():
+            outputs = y.tolist()
+            if not all(map(math.isfinite, outputs)):
                 loop.reason = f"diverged: plant output is not finite at t = {t:.2f} s"
                 break
             loop.n_rows = k + 1
-            X, Y, psi, vx = y[0], y[1], y[2], y[3]
+            X, Y, psi, vx = outputs[:4]
             proj = project(X, Y, s)  # yaw error from the one sample below
             s, lateral = proj.s, proj.lateral_error
-            x_ref, y_ref, psi_ref, _ = sample(s)
+            x_ref, y_ref, psi_ref, _ = sample(np.array([s]))[0].tolist()  # s is finite
             row = record[k]
             row[ts.TIME] = t
             row[ts.PLANT] = y
@@ -206,7 +207,7 @@ def _run_loop(
                     f"diverged: vx = {vx:.2f} m/s at t = {t:.2f} s (the vehicle spun or stopped)"
                 )
                 break
-            step = mpc.step(y[ts.STATE_FROM_OUTPUTS], path, s, delta_wheel=wheel)
+            step = mpc.step(y.take(ts.STATE_FROM_OUTPUTS), path, s, delta_wheel=wheel)
             if schedule:
                 row[ts.HORIZONS] = mpc.horizons
                 if not warned and schedule.containing(3.6 * vx) is None:
