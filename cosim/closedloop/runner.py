@@ -17,6 +17,7 @@ import sys
 import time
 from collections import deque
 from dataclasses import dataclass, field
+from operator import itemgetter
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -166,11 +167,13 @@ def _run_loop(
     wheel_index = _index(plant.extra_outputs, "delta_wheel")
     wheel, warned = None, False
     statuses = loop.statuses
+    pose_and_speed = itemgetter(*ts.POSE_AND_SPEED)
     try:
         y = to_path_frame(plant.start(profile(reference.start_s), scenario.plant_parameters))
         if wheel_index is not None:
             wheel = float(plant.read_extra()[wheel_index])
-        s = s_start = project(y[0], y[1], None).s
+        X, Y, _, _ = pose_and_speed(y)
+        s = s_start = project(X, Y, None).s
         apply, step_plant, read = plant.apply, plant.step, plant.read
         for k in range(n_max + 1):
             t = k * T
@@ -179,7 +182,7 @@ def _run_loop(
                 loop.reason = f"diverged: plant output is not finite at t = {t:.2f} s"
                 break
             loop.n_rows = k + 1
-            X, Y, psi, vx = outputs[:4]
+            X, Y, psi, vx = pose_and_speed(outputs)
             proj = project(X, Y, s)  # yaw error from the one sample below
             s, lateral = proj.s, proj.lateral_error
             x_ref, y_ref, psi_ref, _ = sample(np.array([s]))[0].tolist()  # s is finite
