@@ -5,7 +5,9 @@ runs the whole manoeuvre (about 16 s of simulated time, 322 controller steps). I
 run the floor is timed: the bare plant loop (apply, step, read through the mapping) over as
 many steps, replaying the closed loop's own steering and torque commands (so the integrator
 is re-initialised at every step as in the loop), and the ratio closed loop / floor says what
-the controller and the master add on a machine of any speed.
+the controller and the master add on a machine of any speed. The master's own overhead per
+step (wall time less the controller steps' own time and the floor: projection, reference
+point, speed loop, bookkeeping) is printed as well.
 
     python benchmarks/bench_closedloop.py [--plant fmus/vehicle.fmu --plant fmus/vehicle_planar.fmu]
                                           [--repeats 7] [--np 20 --nc 5]
@@ -17,7 +19,10 @@ import argparse
 import statistics
 import time
 
+import numpy as np
+
 from cosim.closedloop import build_scenario, run_closed_loop
+from cosim.closedloop import timeseries as ts
 from cosim.plant import MappedPlant, open_plant
 
 
@@ -38,11 +43,15 @@ def measure(fmu: str, args: argparse.Namespace) -> None:
     try:
         df = run_closed_loop(scenario, plant).timeseries  # warm-up, and the commands to replay
         commands = list(df[["delta", "longitudinal"]].dropna().itertuples(index=False))
-        walls, floors, runs = [], [], []
+        walls, floors, runs, masters = [], [], [], []
+        step_ms = ts.INDEX["step_time_ms"]
         for _ in range(args.repeats):  # interleaved, so load changes hit both alike
-            runs.append(run_closed_loop(scenario, plant).summary)
-            walls.append(runs[-1].wall_time_s)
+            result = run_closed_loop(scenario, plant)
+            runs.append(result.summary)
+            walls.append(result.summary.wall_time_s)
             floors.append(bare_loop(plant, scenario.speed_mps, commands, 0.05))
+            controller = 1e-3 * np.nansum(result.record[:, step_ms])
+            masters.append((walls[-1] - controller - floors[-1]) / result.summary.steps)
     finally:
         plant.close()
     wall, floor = statistics.median(walls), statistics.median(floors)
@@ -59,6 +68,10 @@ def measure(fmu: str, args: argparse.Namespace) -> None:
     print(
         f"  floor (bare plant loop, same steps): {floor:.3f} s -> real-time factor "
         f"{sim / floor:.0f}; closed loop / floor = {wall / floor:.2f}"
+    )
+    print(
+        "  master overhead (wall - controller steps - floor, per step): median "
+        f"{1e6 * statistics.median(masters):.0f} us"
     )
 
 

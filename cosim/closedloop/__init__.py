@@ -1,4 +1,4 @@
-"""Closed-loop co-simulation: scenario settings, the run loop, metrics, outputs and plots.
+"""Closed-loop co-simulation: scenario settings, the run loop, its summary, outputs and plots.
 
 Names are imported on first use (PEP 562): a tuning worker that only runs the loop never
 pays for matplotlib (plots) or pandas (time-series tables) at import.
@@ -9,6 +9,7 @@ from cosim.lazy_exports import lazy_exports
 _EXPORTS = {
     "RunInterrupted": "runner",
     "RunResult": "runner",
+    "RunSummary": "summary",
     "run_closed_loop": "runner",
     "Scenario": "scenario",
     "build_scenario": "scenario",
