@@ -16,7 +16,7 @@ import math
 import sys
 import time
 from collections import deque
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field
 from operator import itemgetter
 from typing import TYPE_CHECKING, Any
 
@@ -264,21 +264,8 @@ def _summary(
         T_s=config.T,
         completed=bool(loop.completed),
         reason=loop.reason,
-        simulated_time_s=metrics.simulated_time_s,
-        steps=metrics.steps,
-        max_abs_lateral_error_m=metrics.max_abs_lateral_error_m,
-        rms_lateral_error_m=metrics.rms_lateral_error_m,
-        mean_abs_lateral_error_m=metrics.mean_abs_lateral_error_m,
-        max_abs_yaw_error_rad=metrics.max_abs_yaw_error_rad,
-        mean_abs_yaw_error_rad=metrics.mean_abs_yaw_error_rad,
-        max_abs_lateral_accel_mps2=metrics.max_abs_lateral_accel_mps2,
-        max_abs_steering_rad=metrics.max_abs_steering_rad,
         steering_bound_rad=config.delta_max,
-        steering_saturated_steps=metrics.steering_saturated_steps,
-        steering_saturated_fraction=metrics.steering_saturated_fraction,
         qp_failures=int(mpc.failures),
-        controller_step_median_ms=metrics.controller_step_median_ms,
-        controller_step_p95_ms=metrics.controller_step_p95_ms,
         wall_time_s=wall,
         real_time_factor=metrics.simulated_time_s / wall if wall > 0 else None,
         plant=scenario.plant,
@@ -287,6 +274,7 @@ def _summary(
         path=scenario.path,
         longitudinal_kind=plant.longitudinal_kind if plant.has_longitudinal else None,
         qp_inaccurate=mpc.inaccurate,
+        **asdict(metrics),
         **scheduled,
     )
 
