@@ -12,7 +12,6 @@ import math
 from pathlib import Path
 
 import numpy as np
-from matplotlib.figure import Figure
 
 from controller import MPCConfig
 from controller.spline_path import WaypointPath, min_turning_radius, smooth_waypoints
@@ -52,6 +51,8 @@ def plot_path(smoothed: WaypointPath, out: str | Path) -> Path:
     if out.parent and not out.parent.is_dir():
         raise ScenarioError(f"cannot write {out}: folder {out.parent} does not exist")
     path, wp = smoothed.path, smoothed.waypoints
+    from matplotlib.figure import Figure  # here: a bad file is rejected without matplotlib
+
     fig = Figure(figsize=(8.0, 8.0), layout="constrained")
     ax_xy, ax_k = fig.subplots(2, 1, height_ratios=(3, 2))
     ax_xy.plot(path.x, path.y, "-", lw=1.4, label="smoothed path")

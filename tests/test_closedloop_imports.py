@@ -4,6 +4,7 @@ matplotlib; the pandas table of a run is built only when asked for."""
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -67,3 +68,36 @@ def test_timeseries_is_built_once_from_the_record():
         frame[numeric].to_numpy(), result.record[:, [ts.INDEX[n] for n in numeric]]
     )
     assert frame.saturated.dtype == bool and frame.qp_solved.iloc[:-1].all()
+
+
+REJECTS = """
+import contextlib, io, json, sys
+from cosim.cli import main
+bad = [
+    ["run", "--speed", "-5", "--out", "o1"], ["run", "--path", "nope.csv", "--out", "o2"],
+    ["robustness", "--speed", "-5", "--out", "o3"], ["inspect-path", "nope.csv"],
+    ["grid", "--np-range", "40", "5", "--nc-range", "1", "5", "--out", "o4"],
+    ["tune", "--np-range", "40", "5", "--out", "o5"],
+]
+codes = []
+for argv in [["--help"], *bad]:
+    with contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(io.StringIO()):
+        try:
+            codes.append(main(argv))
+        except SystemExit as stop:
+            codes.append(stop.code)
+heavy = [m for m in ("pandas", "matplotlib") if m in sys.modules]
+print(json.dumps({"codes": codes, "heavy": heavy}))
+"""
+
+
+def test_cli_rejects_bad_arguments_before_importing_pandas_or_matplotlib(tmp_path):
+    run = subprocess.run(
+        [sys.executable, "-c", REJECTS], capture_output=True, text=True, cwd=tmp_path,
+        env={**os.environ, "PYTHONPATH": str(ROOT)},
+    )  # fmt: skip
+    assert run.returncode == 0, run.stderr
+    out = json.loads(run.stdout.splitlines()[-1])
+    assert out["codes"] == [0, 2, 2, 2, 2, 2, 2]
+    assert out["heavy"] == []
+    assert not any(tmp_path.iterdir())  # nothing written for a rejected command
