@@ -12,13 +12,16 @@ from __future__ import annotations
 from collections.abc import Callable, Sequence
 from dataclasses import replace
 from pathlib import Path
-
-import pandas as pd
+from typing import TYPE_CHECKING
 
 from cosim.closedloop import Scenario, run_closed_loop
+from cosim.closedloop.summary import RunSummary
 from cosim.output_dir import create_output_dir
 from cosim.perturbations import PerturbationSet
 from cosim.plant import open_plant
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 __all__ = ["run_robustness", "write_robustness"]
 
@@ -60,27 +63,27 @@ def run_robustness(
                 report(_line(rows[-1]))
     except KeyboardInterrupt:
         if rows:
-            write_robustness(pd.DataFrame(rows, columns=TABLE_COLUMNS), out)
+            write_robustness(_table(rows), out)
         raise
     finally:
         plant.close()
-    table = pd.DataFrame(rows, columns=TABLE_COLUMNS)
+    table = _table(rows)
     write_robustness(table, out)
     return table
 
 
-def _row(name: str, scenario: Scenario, changed: dict[str, float], summary: dict) -> dict:
+def _row(name: str, scenario: Scenario, changed: dict[str, float], summary: RunSummary) -> dict:
     return {
         "perturbation": name,
         "maneuver": scenario.maneuver,
         "speed_kmh": scenario.speed_kmh,
         "plant_parameters": ", ".join(f"{k}={v:.6g}" for k, v in changed.items()) or "-",
-        "completed": bool(summary["completed"]),
-        "reason": summary["reason"],
-        "max_abs_lateral_error_m": summary["max_abs_lateral_error_m"],
-        "rms_lateral_error_m": summary["rms_lateral_error_m"],
-        "max_abs_steering_rad": summary["max_abs_steering_rad"],
-        "qp_failures": summary["qp_failures"],
+        "completed": summary.completed,
+        "reason": summary.reason,
+        "max_abs_lateral_error_m": summary.max_abs_lateral_error_m,
+        "rms_lateral_error_m": summary.rms_lateral_error_m,
+        "max_abs_steering_rad": summary.max_abs_steering_rad,
+        "qp_failures": summary.qp_failures,
     }
 
 
@@ -95,6 +98,12 @@ def _line(row: dict) -> str:
 
 def _fmt(value: float | None) -> str:
     return "n/a" if value is None else f"{value:.4f}"
+
+
+def _table(rows: list[dict]) -> pd.DataFrame:
+    import pandas as pd  # here, not at import: a bad argument is rejected without it
+
+    return pd.DataFrame(rows, columns=TABLE_COLUMNS)
 
 
 def write_robustness(table: pd.DataFrame, out_dir: str | Path) -> list[Path]:
