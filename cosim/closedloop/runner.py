@@ -258,7 +258,7 @@ def _summary(
         scheduled = _schedule_summary(scenario.horizons, schedule, mpc, config.T)
     return RunSummary(
         maneuver=scenario.maneuver,
-        speed_kmh=scenario.speed if profile.is_constant else 3.6 * profile(reference.start_s),
+        speed_kmh=scenario.speed_kmh if profile.is_constant else 3.6 * profile(reference.start_s),
         np=scheduled.pop("np", config.np),
         nc=scheduled.pop("nc", config.nc),
         T_s=config.T,
