@@ -21,6 +21,7 @@ from fmpy.sundials import CVodeSolver
 from scipy.integrate import solve_ivp
 from scipy.linalg import expm
 
+from controller.cbuild import find_compiler
 from cosim.errors import FMUError
 from cosim.plant import FMUPlant, MappedPlant, load_mapping, native_cvode
 from cosim.plant.native_cvode import NativeCVode, me_solver, unavailable_reason
@@ -361,7 +362,7 @@ OSCILLATOR_XML = """<?xml version="1.0" encoding="UTF-8"?>
 
 @pytest.fixture(scope="module")
 def oscillator_fmu(tmp_path_factory):
-    cc = native_cvode._compiler()
+    cc = find_compiler()
     if cc is None or REASON is not None:
         pytest.skip(f"no C compiler or native integrator: {REASON}")
     out = tmp_path_factory.mktemp("oscillator")

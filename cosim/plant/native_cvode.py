@@ -20,19 +20,16 @@ or for FMUs the shim does not handle (event indicators, no continuous states),
 from __future__ import annotations
 
 import ctypes
+import functools
 import hashlib
-import os
-import subprocess
 import sys
-import tempfile
 from ctypes import POINTER, c_char_p, c_double, c_int, c_int64, c_long, c_uint32, c_void_p
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from controller.cbuild import cache_dir
-from controller.cbuild import find_compiler as _compiler
+from controller.cbuild import build_shared
 from cosim.errors import FMUError
 
 INTEGRATORS = ("auto", "native", "python")
@@ -63,28 +60,12 @@ def _sundials_paths() -> list[Path]:
 def _build() -> Path:
     """Compile the shim unless a build of this source against these libraries is cached."""
     libs = _sundials_paths()
-    key = hashlib.sha256(SOURCE.read_bytes())
+    key = hashlib.sha256()
     for lib in libs:
         key.update(str(lib).encode())
         key.update(lib.read_bytes())
-    target = cache_dir() / f"cvode_rhs-{key.hexdigest()[:16]}.so"
-    if target.exists():
-        return target
-    cc = _compiler()
-    if cc is None:
-        raise OSError("no C compiler found (cc, gcc or clang; or set CC)")
-    target.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(suffix=".so", dir=target.parent)
-    os.close(fd)
-    cmd = [cc, "-O2", "-shared", "-fPIC", "-o", tmp, str(SOURCE), *map(str, libs)]
-    cmd.append(f"-Wl,-rpath,{libs[0].parent}")
-    proc = subprocess.run(cmd, capture_output=True, text=True)
-    if proc.returncode != 0:
-        os.unlink(tmp)
-        first = (proc.stderr.strip().splitlines() or ["no output"])[0]
-        raise OSError(f"compiling {SOURCE.name} failed: {first}")
-    os.replace(tmp, target)  # atomic: concurrent workers see a whole file or none
-    return target
+    link = [*map(str, libs), f"-Wl,-rpath,{libs[0].parent}"]
+    return build_shared(SOURCE, ("-O2",), link, key.digest())
 
 
 def load_library() -> ctypes.CDLL | None:
@@ -253,6 +234,13 @@ def provides_directional_derivatives(model_description: Any, unzipdir: str | Pat
     reports ``False``; the attribute is read from the model description here."""
     if model_description.modelExchange.providesDirectionalDerivative:
         return True
+    return _declares_directional_derivatives(str(unzipdir))
+
+
+@functools.lru_cache(maxsize=64)
+def _declares_directional_derivatives(unzipdir: str) -> bool:
+    """The attribute from the extracted ``modelDescription.xml``; parsed once per extracted
+    FMU (a plant restarts its solver at every run)."""
     import xml.etree.ElementTree as ET
 
     root = ET.parse(Path(unzipdir) / "modelDescription.xml").getroot()
