@@ -19,7 +19,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from cosim.horizon_commands import run_tune, study_from_options
+from cosim.horizons import run_tune, study_from_options
 from cosim.tuning import HorizonSpace
 
 SPACE = HorizonSpace((5, 60), (1, 30))
@@ -42,7 +42,7 @@ def grid_rate(np_range: tuple[int, int] = (10, 29), nc_range: tuple[int, int] = 
     """Grid cells per second from an empty store with 1 and 2 workers, and their ratio."""
     import os
 
-    from cosim.horizon_commands import run_grid
+    from cosim.horizons import run_grid
 
     study = study_from_options(base=None, maneuvers=["dlc"], speeds=[36.0])
     space = HorizonSpace(np_range, nc_range)

@@ -12,7 +12,7 @@ from cosim.errors import CosimError, FMUError, MappingError, ScenarioError
 from cosim.interrupts import EXIT_INTERRUPTED, interrupted_exit_code, signals_as_interrupts
 
 DEFAULT_WORKERS = 2
-STORE_HELP = "cosim_evaluations.sqlite in the working folder"  # horizon_commands.DEFAULT_STORE
+STORE_HELP = "cosim_evaluations.sqlite in the working folder"  # cosim.horizons.study.DEFAULT_STORE
 EXIT_USAGE = 2
 
 
@@ -293,7 +293,7 @@ def _space(args: argparse.Namespace):
 
 
 def _store(args: argparse.Namespace) -> str:
-    from cosim.horizon_commands import DEFAULT_STORE
+    from cosim.horizons.study import DEFAULT_STORE
 
     return args.store or DEFAULT_STORE
 
@@ -306,7 +306,7 @@ def _workers(args: argparse.Namespace) -> int:
 
 
 def _study(args: argparse.Namespace):
-    from cosim.horizon_commands import study_from_options
+    from cosim.horizons.study import study_from_options
 
     base, overrides = _study_base(args)
     maneuvers = args.maneuver or [base["maneuver"] if base else "dlc"]
@@ -326,7 +326,7 @@ def _tune(args: argparse.Namespace) -> int:
     space = _space(args)  # the cheap checks first: the study imports pandas and opens the FMU
     if args.schedule:
         return _tune_schedule(args, space)
-    from cosim.horizon_commands import run_tune
+    from cosim.horizons.tune import run_tune
 
     study = _study(args)
     result = run_tune(
@@ -347,7 +347,7 @@ def _tune(args: argparse.Namespace) -> int:
 
 def _tune_schedule(args: argparse.Namespace, space) -> int:
     """``tune --schedule``: one tuning per ``--speed``, then the schedule file."""
-    from cosim.horizon_commands import run_schedule_tune
+    from cosim.horizons.schedule import run_schedule_tune
 
     target = Path(args.schedule)
     if target.is_dir() or not target.parent.is_dir():
@@ -380,7 +380,7 @@ def _simulated(result: object, scenarios: int) -> str:
 
 def _grid(args: argparse.Namespace) -> int:
     space = _space(args)
-    from cosim.horizon_commands import run_grid
+    from cosim.horizons.grid import run_grid
     from cosim.tuning import best_of_grid
 
     study = _study(args)
@@ -405,7 +405,7 @@ def _grid(args: argparse.Namespace) -> int:
 
 def _compare(args: argparse.Namespace) -> int:
     space = _space(args)
-    from cosim.horizon_commands import run_compare
+    from cosim.horizons.compare import run_compare
 
     base, overrides = _study_base(args)
     df = run_compare(

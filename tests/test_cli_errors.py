@@ -144,7 +144,7 @@ def test_bad_range_is_refused_before_heavy_imports_and_the_fmu_is_opened():
 def test_closed_loop_runner_imports_neither_matplotlib_nor_pandas():
     code = (
         "import sys\n"
-        "import cosim.closedloop.runner, cosim.horizon_task\n"
+        "import cosim.closedloop.runner, cosim.horizons.task\n"
         "from cosim.closedloop import build_scenario, run_closed_loop\n"
         "heavy = [m for m in ('pandas', 'matplotlib') if m in sys.modules]\n"
         "assert not heavy, heavy\n"
@@ -175,7 +175,7 @@ def test_help_states_every_default_in_one_style():
 
 
 def test_workers_default_is_the_same_everywhere():
-    from cosim.horizon_commands import DEFAULT_STORE
+    from cosim.horizons import DEFAULT_STORE
     from optimizer.benchmark import build_parser
 
     assert build_parser().parse_args(["--out", "x"]).workers == DEFAULT_WORKERS

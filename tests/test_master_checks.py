@@ -101,7 +101,7 @@ def test_start_value_range_and_finiteness_checked_for_direct_starts(c_fmu):
 
 def test_scenario_parameters_are_checked_before_any_worker_starts(c_fmu):
     """tune/grid/compare call check_scenario in the main process: same checks, same line."""
-    from cosim.horizon_commands import check_scenario
+    from cosim.horizons import check_scenario
 
     scenario = build_scenario(
         plant=str(c_fmu("vehicle3")), mapping=str(MAPPING), plant_parameters={"L": 50.0}

@@ -11,7 +11,7 @@ import pytest
 from conftest import PLANAR_FMU
 
 from cosim.errors import ScenarioError
-from cosim.horizon_commands import HorizonStudy, run_grid, run_tune, study_from_options
+from cosim.horizons import HorizonStudy, run_grid, run_tune, study_from_options
 from cosim.perturbations import perturbations_from_dict
 from cosim.tuning import HorizonSpace
 from cosim.tuning.errors import TuningInputError

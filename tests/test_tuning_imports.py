@@ -13,7 +13,7 @@ WORKER = """
 import json, sys
 import cosim.tuning.executors
 from cosim.closedloop import build_scenario
-from cosim.horizon_task import FitnessWeights, horizon_task_factory
+from cosim.horizons.task import FitnessWeights, horizon_task_factory
 from cosim.tuning.evaluation import Penalty
 factory = horizon_task_factory([build_scenario(maneuver="dlc", speed=36.0)], FitnessWeights(),
                                "sum", Penalty(8.0))

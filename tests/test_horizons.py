@@ -13,7 +13,7 @@ from conftest import PLANAR_FMU
 
 from cosim.closedloop import build_scenario, run_closed_loop
 from cosim.errors import ScenarioError
-from cosim.horizon_commands import HorizonStudy, run_grid, run_tune, study_from_options
+from cosim.horizons import HorizonStudy, run_grid, run_tune, study_from_options
 from cosim.tuning import HorizonSpace
 
 
@@ -195,7 +195,7 @@ def test_dask_local_cluster_gives_the_same_best_as_local_workers(tmp_path, study
 def test_change_against_a_diverged_mpc_run_is_undefined():
     """A change in % against an MPC run that diverged (its error is the divergence stop) is
     not reported; against a completed one it is."""
-    from cosim.horizon_commands import _reduction
+    from cosim.horizons.compare import _reduction
 
     df = pd.DataFrame({
         "maneuver": ["dlc"] * 4, "speed_kmh": [36.0, 36.0, 54.0, 54.0],

@@ -1,0 +1,58 @@
+"""``cosim tune --schedule``: (Np, Nc) tuned at each speed, written as a horizon schedule."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from cosim.errors import ScenarioError
+from cosim.horizons.study import study_from_options
+from cosim.horizons.tune import run_tune
+from cosim.output_dir import create_output_dir
+from cosim.tuning import HorizonSpace
+
+
+def run_schedule_tune(
+    base: dict[str, Any] | None,
+    *,
+    maneuvers: Sequence[str],
+    speeds: Sequence[float],
+    schedule_path: str | Path,
+    out_dir: str | Path,
+    space: HorizonSpace,
+    w_lat: float = 1.0,
+    w_yaw: float = 1.0,
+    **tune_options: Any,
+) -> tuple[Any, list[Any]]:
+    """Tune (Np, Nc) at each speed on its own (one study per speed, sharing the store) and
+    write the schedule: bands midway between the tuned speeds, the outer ones open-ended.
+
+    ``tune_options`` go to :func:`run_tune` (optimizer, pop_size, ...) except the scenario
+    overrides (plant, T, ...), which go to each study. Returns the schedule and the results."""
+    from controller.schedule import HorizonSchedule
+    from cosim.schedule import write_schedule
+
+    run_keys = {"optimizer", "pop_size", "max_iter", "seed", "store_path", "workers",
+                "scheduler", "show_progress"}  # fmt: skip
+    options = {k: v for k, v in tune_options.items() if k in run_keys}
+    overrides = {k: v for k, v in tune_options.items() if k not in run_keys}
+    speeds = sorted(speeds)
+    if len(set(speeds)) != len(speeds):
+        raise ScenarioError(f"--speed values must differ for a schedule, got {list(speeds)}")
+    out = create_output_dir(out_dir)
+    results = []
+    for speed in speeds:
+        study = study_from_options(
+            base=base, maneuvers=maneuvers, speeds=[speed], w_lat=w_lat, w_yaw=w_yaw, **overrides
+        )
+        print(f"tuning Np, Nc for {study.label} (stored points are free)")
+        results.append(run_tune(study, space, out_dir=out / f"speed_{speed:g}kmh", **options))
+    schedule = HorizonSchedule.from_tuned(list(speeds), [(r.best_np, r.best_nc) for r in results])
+    header = (
+        f"Horizons scheduled by speed: tuned on {' + '.join(maneuvers)} at "
+        f"{', '.join(f'{v:g}' for v in speeds)} km/h\n(cosim tune --schedule); "
+        "bands [speed_min, speed_max) in km/h"
+    )
+    write_schedule(schedule, schedule_path, header)
+    return schedule, results
