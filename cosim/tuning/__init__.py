@@ -6,7 +6,9 @@ Modules, one job each:
 - :mod:`~cosim.tuning.evaluation` - the :class:`Evaluation` record, the failure penalty,
   combining several scenarios.
 - :mod:`~cosim.tuning.store` - the SQLite store of finished evaluations (resume, no rework).
-- :mod:`~cosim.tuning.executors` - local process pool and Dask engines, robust to dying workers.
+- :mod:`~cosim.tuning.executors` - the engines: :mod:`~cosim.tuning.local_pool` (local
+  processes, robust to dying workers), :mod:`~cosim.tuning.dask_engine` (a Dask cluster),
+  and :mod:`~cosim.tuning.worker`, what runs inside any worker.
 - :mod:`~cosim.tuning.objective` - the optimizers' ``workers=`` callable over store + engine.
 - :mod:`~cosim.tuning.grid` - whole-domain evaluation and its heatmap.
 - :mod:`~cosim.tuning.tune` - the tuning driver writing ``result.json`` and the figures
@@ -17,7 +19,7 @@ Modules, one job each:
 from cosim.lazy_exports import lazy_exports
 
 # Names are imported on first use (PEP 562), so that worker processes, which only need
-# ``cosim.tuning.executors``, do not pay for pandas and matplotlib.
+# ``cosim.tuning.local_pool`` and ``cosim.tuning.worker``, do not pay for pandas and matplotlib.
 _EXPORTS = {
     "TuningError": "errors",
     "TuningInputError": "errors",
@@ -25,8 +27,8 @@ _EXPORTS = {
     "Evaluation": "evaluation",
     "Penalty": "evaluation",
     "combine": "evaluation",
-    "DaskExecutor": "executors",
-    "LocalExecutor": "executors",
+    "DaskExecutor": "dask_engine",
+    "LocalExecutor": "local_pool",
     "make_executor": "executors",
     "best_of_grid": "grid",
     "evaluate_grid": "grid",

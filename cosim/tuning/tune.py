@@ -36,11 +36,11 @@ import numpy as np
 
 from cosim.tuning.errors import TuningError, TuningInputError
 from cosim.tuning.evaluation import to_jsonable
-from cosim.tuning.executors import describe_exception
 from cosim.tuning.objective import StoredObjective
 from cosim.tuning.plots import plot_convergence, plot_horizons
 from cosim.tuning.space import HorizonSpace
 from cosim.tuning.store import context_key
+from cosim.tuning.worker import describe_exception
 from cosim.validators import check_int
 
 OptimizerFunction = Callable[..., Any]
