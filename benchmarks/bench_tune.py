@@ -7,7 +7,7 @@
    ``--store S --out docs/results/grid_<maneuver>_<speed>kmh``).
 
     python benchmarks/bench_tune.py timing
-    python benchmarks/bench_tune.py grid-rate      # grid cells/s, 1 vs 2 workers
+    python benchmarks/bench_tune.py grid-rate      # grid cells/s, 1 vs 2 workers, 3 rounds
     python benchmarks/bench_tune.py optimum --store S --grids docs/results
 """
 
@@ -38,24 +38,48 @@ def timing() -> None:
               f"{r.best_fitness:.6f} |")  # fmt: skip
 
 
-def grid_rate(np_range: tuple[int, int] = (10, 29), nc_range: tuple[int, int] = (1, 2)) -> None:
-    """Grid cells per second from an empty store with 1 and 2 workers, and their ratio."""
+def grid_rate(
+    repeats: int = 3, np_range: tuple[int, int] = (10, 29), nc_range: tuple[int, int] = (1, 2)
+) -> None:
+    """Grid cells per second from an empty store with 1 and 2 workers, runs interleaved.
+
+    ``command``: the whole ``run_grid`` (workers' start, evaluations, store, grid.csv and the
+    heatmap); ``evaluation``: the same objective without the outputs. Each line prints the
+    2-worker rate over twice the 1-worker rate of the same round; the last, the medians."""
     import os
+    import statistics
 
     from cosim.horizons import run_grid
+    from cosim.horizons.study import open_objective
+    from cosim.tuning import evaluate_grid
 
     study = study_from_options(base=None, maneuvers=["dlc"], speeds=[36.0])
     space = HorizonSpace(np_range, nc_range)
-    rates = {}
-    for workers in (1, 2):
-        with tempfile.TemporaryDirectory() as tmp:
-            t0 = time.perf_counter()
-            df = run_grid(study, space, out_dir=tmp, store_path=Path(tmp) / "s.sqlite",
-                          workers=workers, show_progress=False)  # fmt: skip
-            rates[workers] = len(df) / (time.perf_counter() - t0)
-        print(f"{workers} worker(s): {len(df)} cells, {rates[workers]:.2f} cells/s "
-              f"(load average {os.getloadavg()[0]:.1f})")  # fmt: skip
-    print(f"2-worker rate / (2 x 1-worker rate) = {rates[2] / (2 * rates[1]):.2f}")
+    cells = len(space)
+    ratios: dict[str, list[float]] = {"command": [], "evaluation": []}
+    for round_ in range(1, repeats + 1):
+        for kind in ratios:
+            rates = {}
+            for workers in (1, 2):
+                with tempfile.TemporaryDirectory() as tmp:
+                    store = Path(tmp) / "s.sqlite"
+                    t0 = time.perf_counter()
+                    if kind == "command":
+                        run_grid(study, space, out_dir=tmp, store_path=store, workers=workers,
+                                 show_progress=False)  # fmt: skip
+                    else:
+                        with open_objective(study, space, store_path=store, workers=workers,
+                                            scheduler=None) as objective:  # fmt: skip
+                            evaluate_grid(space.np_range, space.nc_range, objective)
+                    rates[workers] = cells / (time.perf_counter() - t0)
+            ratios[kind].append(rates[2] / (2 * rates[1]))
+            print(f"round {round_}, {kind}: {cells} cells, 1 worker {rates[1]:.2f} cells/s, "
+                  f"2 workers {rates[2]:.2f} cells/s, ratio {ratios[kind][-1]:.3f} "
+                  f"(load average {os.getloadavg()[0]:.1f})", flush=True)  # fmt: skip
+    for kind, values in ratios.items():
+        each = ", ".join(f"{v:.3f}" for v in values)
+        print(f"{kind}: 2-worker rate / (2 x 1-worker rate), median of {repeats} = "
+              f"{statistics.median(values):.3f} ({each})")  # fmt: skip
 
 
 def optimum(store: str, grids: str) -> None:
@@ -83,7 +107,8 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="what", required=True)
     sub.add_parser("timing")
-    sub.add_parser("grid-rate")
+    p = sub.add_parser("grid-rate")
+    p.add_argument("--repeats", type=int, default=3)
     p = sub.add_parser("optimum")
     p.add_argument("--store", required=True)
     p.add_argument("--grids", default="docs/results")
@@ -91,7 +116,7 @@ def main() -> None:
     if args.what == "timing":
         timing()
     elif args.what == "grid-rate":
-        grid_rate()
+        grid_rate(args.repeats)
     else:
         optimum(args.store, args.grids)
 

@@ -360,7 +360,8 @@ def _tune_schedule(args: argparse.Namespace, space) -> int:
         w_yaw=args.w_yaw, mode=args.combine, optimizer=args.optimizer, pop_size=args.pop,
         max_iter=args.iters,
         seed=args.seed, store_path=_store(args), workers=_workers(args),
-        scheduler=args.scheduler, show_progress=not args.no_progress, **overrides,
+        scheduler=args.scheduler, show_progress=not args.no_progress, overwrite=args.overwrite,
+        **overrides,
     )  # fmt: skip
     for band, result in zip(schedule.bands, results, strict=True):
         print(f"{band.label()}: Np = {band.np}, Nc = {band.nc} (tuned at {band.tuned_speed:g} "
@@ -412,7 +413,7 @@ def _compare(args: argparse.Namespace) -> int:
         base, out_dir=args.out, speeds=args.speed or (36.0, 54.0), space=space,
         optimizer=args.optimizer, pop_size=args.pop, max_iter=args.iters, seed=args.seed,
         store_path=_store(args), workers=_workers(args), scheduler=args.scheduler,
-        show_progress=not args.no_progress, w_lat=args.w_lat,
+        show_progress=not args.no_progress, overwrite=args.overwrite, w_lat=args.w_lat,
         w_yaw=args.w_yaw, **overrides,
     )  # fmt: skip
     print(df[["maneuver", "speed_kmh", "controller", "np", "nc", "max_abs_lateral_error_m",

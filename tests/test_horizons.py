@@ -138,10 +138,17 @@ def test_tune_resumes_from_store_without_resimulating(tmp_path, study):
 
 @pytest.mark.slow
 def test_compare_writes_tables_with_paper_numbers(tmp_path):
+    earlier = {"dlc_54kmh/overview.png", "tune_lane_change_54kmh/result.json", "comparison.md"}
+    for name in [*earlier, "notes.txt"]:  # an earlier compare at 54 km/h, and a user's file
+        (tmp_path / "cmp" / name).parent.mkdir(parents=True, exist_ok=True)
+        (tmp_path / "cmp" / name).write_text("earlier")
     run = cosim("compare", "--out", str(tmp_path / "cmp"), "--speed", "36", "--np-range", "8",
                 "12", "--nc-range", "1", "5", "--pop", "4", "--iters", "2", "--store",
-                str(tmp_path / "s.sqlite"), "--no-progress")  # fmt: skip
+                str(tmp_path / "s.sqlite"), "--no-progress", "--overwrite")  # fmt: skip
     assert run.returncode == 0, run.stderr
+    left = {p.name for p in (tmp_path / "cmp").iterdir()}
+    assert left == {"comparison.csv", "comparison.md", "notes.txt", "dlc_36kmh",
+                    "lane_change_36kmh", "tune_dlc_36kmh", "tune_lane_change_36kmh"}  # fmt: skip
     df = pd.read_csv(tmp_path / "cmp" / "comparison.csv")
     assert len(df) == 6 and set(df.controller) == {"MPC", "NN-MPC", "ISSA+MPC"}
     mpc = df[(df.maneuver == "dlc") & (df.controller == "MPC")].iloc[0]
@@ -190,6 +197,41 @@ def test_dask_local_cluster_gives_the_same_best_as_local_workers(tmp_path, study
     assert (on_dask.best_np, on_dask.best_nc, on_dask.best_fitness) == (
         local.best_np, local.best_nc, local.best_fitness,
     )  # fmt: skip
+
+
+def test_overwrite_removes_the_case_folders_of_an_earlier_run_only(tmp_path):
+    from cosim.horizons.compare import OUTPUT_FILES
+    from cosim.horizons.compare import OUTPUT_FOLDERS as COMPARE
+    from cosim.horizons.outputs import remove_earlier_outputs
+    from cosim.horizons.schedule import OUTPUT_FOLDERS as SCHEDULE
+
+    ours = ["dlc_54kmh", "tune_lane_change_40.5kmh", "speed_36kmh", "comparison.csv"]
+    theirs = ["dlc_54kmh_notes", "slalom_36kmh", "tune_dlc", "speed_fast", "notes.txt"]
+    for name in ours + theirs:
+        if name.endswith((".csv", ".txt")):
+            (tmp_path / name).write_text("x")
+        else:
+            (tmp_path / name).mkdir()
+    (tmp_path / "dlc_54kmh" / "overview.png").write_text("x")
+    remove_earlier_outputs(tmp_path, OUTPUT_FILES, COMPARE)
+    left = {p.name for p in tmp_path.iterdir()}
+    assert left == {"speed_36kmh", *theirs}
+    remove_earlier_outputs(tmp_path, (), SCHEDULE)
+    assert {p.name for p in tmp_path.iterdir()} == set(theirs)
+    remove_earlier_outputs(tmp_path / "absent", OUTPUT_FILES, COMPARE)  # nothing to remove
+
+
+def test_the_store_context_hashes_the_sources_that_decide_a_result():
+    from pathlib import Path
+
+    from cosim.horizons.study import source_files
+
+    root = Path(__file__).resolve().parent.parent
+    names = {p.relative_to(root).as_posix() for p in source_files()}
+    for name in ("cosim/horizons/task.py", "cosim/closedloop/runner.py", "controller/mpc.py",
+                 "cosim/plant/mapped_plant.py", "cosim/plant/native/cvode_rhs.c"):  # fmt: skip
+        assert name in names
+    assert "cosim/horizons/study.py" not in names and "cosim/tuning/store.py" not in names
 
 
 def test_change_against_a_diverged_mpc_run_is_undefined():

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import itertools
+import re
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -11,6 +12,7 @@ import pandas as pd
 
 from cosim.closedloop import run_closed_loop
 from cosim.closedloop.plots import plot_runs
+from cosim.horizons.outputs import SPEED, remove_earlier_outputs
 from cosim.horizons.study import DEFAULT_STORE, study_from_options
 from cosim.horizons.tune import run_tune
 from cosim.output_dir import create_output_dir
@@ -24,6 +26,8 @@ PAPER_MAX_LATERAL_ERROR = {  # Tables 3 and 4, metres
     ("lane_change", 36.0): {"MPC": 0.5867, "NN-MPC": 0.4814, "ISSA+MPC": 0.1110},
     ("lane_change", 54.0): {"MPC": 0.9797, "NN-MPC": 0.4690, "ISSA+MPC": 0.1297},
 }
+OUTPUT_FILES = ("comparison.csv", "comparison.md")
+OUTPUT_FOLDERS = re.compile(rf"(tune_)?({'|'.join(PAPER_HORIZONS)})_{SPEED}")  # per case
 
 
 def run_compare(
@@ -40,14 +44,20 @@ def run_compare(
     workers: int = 2,
     scheduler: str | None = None,
     show_progress: bool = True,
+    overwrite: bool = False,
     **overrides: Any,
 ) -> pd.DataFrame:
-    """MPC with the paper's horizons, the NN-MPC horizons, and ISSA-tuned horizons."""
+    """MPC with the paper's horizons, the NN-MPC horizons, and ISSA-tuned horizons.
+
+    With ``overwrite``, the files and case folders an earlier compare left in ``out_dir``
+    are removed when the first result is written (:mod:`cosim.horizons.outputs`)."""
     out = Path(out_dir)
     rows = []
     for maneuver, speed in itertools.product(PAPER_HORIZONS, speeds):
         study = study_from_options(base=base, maneuvers=[maneuver], speeds=[speed], **overrides)
         scenario = study.scenarios[0]
+        if overwrite and not rows:
+            remove_earlier_outputs(out, OUTPUT_FILES, OUTPUT_FOLDERS)
         create_output_dir(out)
         print(f"tuning Np, Nc for {study.label} with {optimizer} (stored points are free)")
         tuned = run_tune(

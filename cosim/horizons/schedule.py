@@ -2,15 +2,19 @@
 
 from __future__ import annotations
 
+import re
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
 from cosim.errors import ScenarioError
+from cosim.horizons.outputs import SPEED, remove_earlier_outputs
 from cosim.horizons.study import study_from_options
 from cosim.horizons.tune import run_tune
 from cosim.output_dir import create_output_dir
 from cosim.tuning import HorizonSpace
+
+OUTPUT_FOLDERS = re.compile(f"speed_{SPEED}")  # one per tuned speed
 
 
 def run_schedule_tune(
@@ -23,13 +27,16 @@ def run_schedule_tune(
     space: HorizonSpace,
     w_lat: float = 1.0,
     w_yaw: float = 1.0,
+    overwrite: bool = False,
     **tune_options: Any,
 ) -> tuple[Any, list[Any]]:
     """Tune (Np, Nc) at each speed on its own (one study per speed, sharing the store) and
     write the schedule: bands midway between the tuned speeds, the outer ones open-ended.
 
     ``tune_options`` go to :func:`run_tune` (optimizer, pop_size, ...) except the scenario
-    overrides (plant, T, ...), which go to each study. Returns the schedule and the results."""
+    overrides (plant, T, ...), which go to each study. With ``overwrite``, the speed folders
+    an earlier schedule tune left in ``out_dir`` are removed first. Returns the schedule and
+    the results."""
     from controller.schedule import HorizonSchedule
     from cosim.schedule import write_schedule
 
@@ -40,6 +47,8 @@ def run_schedule_tune(
     speeds = sorted(speeds)
     if len(set(speeds)) != len(speeds):
         raise ScenarioError(f"--speed values must differ for a schedule, got {list(speeds)}")
+    if overwrite:
+        remove_earlier_outputs(Path(out_dir), (), OUTPUT_FOLDERS)
     out = create_output_dir(out_dir)
     results = []
     for speed in speeds:

@@ -117,9 +117,9 @@ class HorizonStudy:
         return context
 
 
-def source_hash() -> str:
-    """SHA-256 over the sources whose behaviour decides a closed-loop result: the controller,
-    the plant master (its native C included), the closed loop and the horizon task."""
+def source_files() -> list[Path]:
+    """The sources whose behaviour decides a closed-loop result: the controller, the plant
+    master (its native C included), the closed loop and the horizon task."""
     import controller
     import cosim.closedloop
     import cosim.plant
@@ -129,8 +129,13 @@ def source_hash() -> str:
     for package in (controller, cosim.plant, cosim.closedloop):
         folder = Path(package.__file__).parent
         files += [*folder.rglob("*.py"), *folder.rglob("*.c")]
+    return sorted(set(files))
+
+
+def source_hash() -> str:
+    """SHA-256 over the names and bytes of :func:`source_files`."""
     digest = hashlib.sha256()
-    for path in sorted(set(files)):
+    for path in source_files():
         digest.update(path.name.encode())
         digest.update(path.read_bytes())
     return digest.hexdigest()
@@ -232,13 +237,14 @@ def open_objective(
     ):
         if len(study.scenarios) == 1:
             yield StoredObjective(
-                store, context, executor, space.to_candidate, study.penalty, progress=progress
-            )
+                store, context, executor, space.to_candidate, study.penalty, progress=progress,
+                cost=space.run_cost,
+            )  # fmt: skip
             return
         scenario_contexts = {
             scenario_label(s): HorizonStudy((s,), study.weights).context() for s in study.scenarios
         }  # what a study of each scenario alone stores, so the studies share evaluations
         yield ScenarioStoredObjective(
             store, context, scenario_contexts, executor, space.to_candidate, study.mode,
-            study.penalty, progress=progress, k=study.k,
+            study.penalty, progress=progress, k=study.k, cost=space.run_cost,
         )  # fmt: skip

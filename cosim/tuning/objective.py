@@ -53,6 +53,11 @@ class StoredObjective:
         must score below ``penalty.base``; a completed run at or above it raises
         :class:`TuningError` (after it is stored), because failures would no longer rank
         below every completed run.
+    cost
+        A sort key of a candidate's expected run time (e.g. :meth:`HorizonSpace.run_cost`);
+        the missing candidates of a batch go to the executor dearest first, so the runs that
+        finish last are short and no worker idles long at the end of a batch.  ``None``
+        keeps the batch order.
     progress
         Called after the store look-up of each batch and after every finished simulation as
         ``progress(done, total, best_fitness)``; ``done`` and ``total`` count the distinct
@@ -72,6 +77,7 @@ class StoredObjective:
         to_candidate: Callable[[np.ndarray], Candidate],
         penalty: Penalty | None = None,
         progress: ProgressHook | None = None,
+        cost: Callable[[Candidate], Any] | None = None,
     ) -> None:
         if not callable(to_candidate):
             raise TypeError(f"to_candidate must be callable, got {type(to_candidate).__name__}")
@@ -81,6 +87,7 @@ class StoredObjective:
         self.to_candidate = to_candidate
         self.penalty = penalty or Penalty()
         self.progress = progress
+        self.cost = cost
         self.n_simulated = 0
         self.n_store_hits = 0
         self.n_points = 0
@@ -139,7 +146,7 @@ class StoredObjective:
         total = len(batch) + len(missing)
         self._report(len(batch), total)
         if missing:
-            for candidate, evaluation in self.executor.map_unordered(list(missing.values())):
+            for candidate, evaluation in self.executor.map_unordered(self._dearest_first(missing)):
                 evaluation = self.penalty.apply(evaluation)
                 self.store.put(self.context, candidate, evaluation)
                 self.n_simulated += 1
@@ -151,6 +158,10 @@ class StoredObjective:
         if missed:
             raise TuningError(f"the executor returned no result for {len(missed)} candidates")
         return [batch[key] for key in keys]
+
+    def _dearest_first(self, missing: dict[str, Candidate] | list[Candidate]) -> list[Candidate]:
+        jobs = list(missing.values() if isinstance(missing, dict) else missing)
+        return jobs if self.cost is None else sorted(jobs, key=self.cost, reverse=True)
 
     def _record(self, key: str, candidate: Candidate, evaluation: Evaluation) -> None:
         self._resolved[key] = (dict(candidate), evaluation)
@@ -195,8 +206,9 @@ class ScenarioStoredObjective(StoredObjective):
         penalty: Penalty | None = None,
         progress: ProgressHook | None = None,
         k: float = 1.0,
+        cost: Callable[[Candidate], Any] | None = None,
     ) -> None:
-        super().__init__(store, context, executor, to_candidate, penalty, progress)
+        super().__init__(store, context, executor, to_candidate, penalty, progress, cost)
         self.k = k
         if not scenario_contexts:
             raise TuningError("a multi-scenario objective needs at least one scenario")
@@ -224,7 +236,8 @@ class ScenarioStoredObjective(StoredObjective):
         done = {k for k, p in parts.items() if len(p) == len(self.scenario_contexts)}
         batch = {k: self._combined(k, distinct[k], parts[k]) for k in done}
         self._report(len(batch), total)
-        for job, evaluation in self.executor.map_unordered(missing) if missing else ():
+        jobs = self._dearest_first(missing)
+        for job, evaluation in self.executor.map_unordered(jobs) if jobs else ():
             candidate = {k: v for k, v in job.items() if k != "scenario"}
             evaluation = self.penalty.apply(evaluation)
             self.store.put(self.scenario_contexts[job["scenario"]], candidate, evaluation)

@@ -212,6 +212,12 @@ class HorizonSpace:
     def __len__(self) -> int:
         return len(self.candidates())
 
+    @staticmethod
+    def run_cost(candidate: dict[str, Any]) -> tuple[int, int]:
+        """A key that orders candidates by their closed-loop run time: the prediction
+        horizon first (prediction, condensing), then the control horizon (QP size)."""
+        return int(candidate["np"]), int(candidate["nc"])
+
     def __contains__(self, candidate: object) -> bool:
         if not isinstance(candidate, dict) or set(candidate) != {"np", "nc"}:
             return False
