@@ -282,7 +282,19 @@ def _study_base(args: argparse.Namespace) -> tuple[dict | None, dict]:
         from cosim.closedloop import load_scenario
 
         base = load_scenario(args.scenario).to_dict()
-    return base, _overrides(args)
+    overrides = _overrides(args)
+    if getattr(args, "path", None):
+        overrides["path"] = args.path
+    return base, overrides
+
+
+def _maneuvers(args: argparse.Namespace, base: dict | None) -> list[str]:
+    """``--maneuver`` values, else ``path`` with ``--path``, else the scenario file's."""
+    if args.maneuver:
+        return args.maneuver
+    if getattr(args, "path", None):
+        return ["path"]
+    return [base["maneuver"] if base else "dlc"]
 
 
 def _space(args: argparse.Namespace):
@@ -309,7 +321,7 @@ def _study(args: argparse.Namespace):
     from cosim.horizons.study import study_from_options
 
     base, overrides = _study_base(args)
-    maneuvers = args.maneuver or [base["maneuver"] if base else "dlc"]
+    maneuvers = _maneuvers(args, base)
     speeds = args.speed or [base["speed"] if base else 36.0]
     perturbations = None
     if getattr(args, "perturbations", None):
@@ -355,7 +367,7 @@ def _tune_schedule(args: argparse.Namespace, space) -> int:
     base, overrides = _study_base(args)
     speeds = args.speed or [base["speed"] if base else 36.0]
     schedule, results = run_schedule_tune(
-        base, maneuvers=args.maneuver or [base["maneuver"] if base else "dlc"], speeds=speeds,
+        base, maneuvers=_maneuvers(args, base), speeds=speeds,
         schedule_path=args.schedule, out_dir=args.out, space=space, w_lat=args.w_lat,
         w_yaw=args.w_yaw, mode=args.combine, optimizer=args.optimizer, pop_size=args.pop,
         max_iter=args.iters,
@@ -456,6 +468,11 @@ def _add_tuning_options(
                        "the unit square, or the paper's box with repair")  # fmt: skip
 
 
+def _add_path_option(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--path", help="waypoint CSV (X, Y[, speed, psi]) instead of --maneuver; "
+                   "its content keys the store (default: none)")  # fmt: skip
+
+
 def _add_out_options(p: argparse.ArgumentParser, text: str) -> None:
     """``--out`` and ``--overwrite``: the one rule for output folders (cosim.output_dir)."""
     p.add_argument("--out", required=True, help=text)
@@ -521,6 +538,7 @@ def _parser() -> argparse.ArgumentParser:
     p = sub.add_parser("tune", help="tune Np and Nc by optimisation over co-simulations")
     _add_run_options(p, multiple=True)
     _add_tuning_options(p, optimizer=True)
+    _add_path_option(p)
     p.add_argument("--schedule", help="tune each --speed on its own and write this horizon "
                    "schedule TOML, docs/schedule.md (default: none)")  # fmt: skip
     p.set_defaults(handler=_tune)
@@ -528,6 +546,7 @@ def _parser() -> argparse.ArgumentParser:
     p = sub.add_parser("grid", help="evaluate every (Np, Nc) of a domain, draw a heatmap")
     _add_run_options(p, multiple=True)
     _add_tuning_options(p, optimizer=False)
+    _add_path_option(p)
     p.set_defaults(handler=_grid)
 
     p = sub.add_parser("compare", help="the paper's Tables 3 and 4: MPC, NN-MPC, ISSA+MPC")

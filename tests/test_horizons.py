@@ -234,6 +234,44 @@ def test_the_store_context_hashes_the_sources_that_decide_a_result():
     assert "cosim/horizons/study.py" not in names and "cosim/tuning/store.py" not in names
 
 
+def _write_path(file, shift_m=1.0):
+    """A 60 m lane change of ``shift_m`` as a waypoint CSV (X, Y in m)."""
+    x = [float(i) for i in range(61)]
+    rows = [f"{a:g},{shift_m / (1 + math.exp(-(a - 30) / 4)):.6f}" for a in x]
+    file.write_text("X,Y\n" + "\n".join(rows) + "\n")
+    return file
+
+
+def test_a_path_study_is_keyed_by_the_waypoints_not_the_file_name(tmp_path):
+    from cosim.tuning import context_key
+
+    def key_of(file):
+        study = study_from_options(base={"plant": str(PLANAR_FMU)}, maneuvers=["path"],
+                                   speeds=[36.0], path=str(file))  # fmt: skip
+        assert study.label == f"path:{file.stem}@36kmh"
+        return context_key(study.context())
+
+    first = key_of(_write_path(tmp_path / "lap.csv"))
+    assert key_of(_write_path(tmp_path / "copy.csv")) == first
+    assert key_of(_write_path(tmp_path / "lap.csv", shift_m=1.5)) != first
+
+
+@pytest.mark.slow
+def test_grid_runs_a_path_file(tmp_path):
+    lap = _write_path(tmp_path / "lap.csv")
+    run = cosim("grid", "--path", str(lap), "--plant", str(PLANAR_FMU), "--np-range", "8", "9",
+                "--nc-range", "1", "1", "--workers", "1", "--out", str(tmp_path / "g"),
+                "--store", str(tmp_path / "s.sqlite"), "--no-progress")  # fmt: skip
+    assert run.returncode == 0, run.stderr
+    grid = pd.read_csv(tmp_path / "g" / "grid.csv")
+    assert len(grid) == 2 and grid.completed.all() and (grid.fitness < 0.05).all()
+    assert "path:lap@36kmh" in run.stdout
+    again = cosim("grid", "--path", str(lap), "--plant", str(PLANAR_FMU), "--np-range", "8",
+                  "9", "--nc-range", "1", "1", "--out", str(tmp_path / "g2"), "--store",
+                  str(tmp_path / "s.sqlite"), "--no-progress")  # fmt: skip
+    assert again.returncode == 0 and "0 simulated, 2 store hits" in again.stdout
+
+
 def test_change_against_a_diverged_mpc_run_is_undefined():
     """A change in % against an MPC run that diverged (its error is the divergence stop) is
     not reported; against a completed one it is."""

@@ -91,15 +91,18 @@ class HorizonStudy:
         """Everything but (Np, Nc) that determines an evaluation's result.
 
         The controller settings are the resolved :class:`controller.MPCConfig` (defaults
-        included), the plant and mapping are their files' SHA-256, and ``code`` hashes the
-        sources of the plant master, the closed loop and the controller, so that a change of
-        a default or of the code never reuses evaluations made before it."""
+        included), the plant, the mapping and a path file are their files' SHA-256, and
+        ``code`` hashes the sources of the plant master, the closed loop and the controller,
+        so that a change of a default, of the waypoints or of the code never reuses
+        evaluations made before it."""
         scenarios = []
         for s in self.scenarios:
             data = s.to_dict()
             data.pop("horizons", None)  # evaluations run fixed horizons (with_horizons)
             data["plant"] = file_sha256(s.plant)
             data["mapping"] = file_sha256(s.mapping or DEFAULT_MAPPING)
+            if s.path is not None:  # the waypoints, not where the file lies
+                data["path"] = file_sha256(s.path)
             data["controller"] = {
                 k: v for k, v in s.mpc_config().to_dict().items() if k not in ("np", "nc")
             }
@@ -200,13 +203,11 @@ def perturbed_scenarios(
 
 
 def check_scenario(scenario: Scenario) -> None:
-    """Fail fast, in the main process, on a setup error that every evaluation would hit."""
-    from controller import make_maneuver
+    """Fail fast, in the main process, on a setup error that every evaluation would hit: the
+    reference (a manoeuvre, or a path file read and smoothed) and the plant's start."""
+    from cosim.closedloop.reference import run_reference
 
-    try:
-        make_maneuver(scenario.maneuver, **scenario.maneuver_params)
-    except (TypeError, ValueError) as exc:
-        raise ScenarioError(f"maneuver {scenario.maneuver}: {exc}") from None
+    run_reference(scenario)
     plant = open_plant(scenario.plant, scenario.mapping, interface=scenario.interface)
     try:
         plant.start(scenario.speed_mps, scenario.plant_parameters)

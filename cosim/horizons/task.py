@@ -22,6 +22,7 @@ import functools
 import math
 import time
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 from cosim.closedloop import Scenario, build_scenario, run_closed_loop
@@ -79,8 +80,10 @@ def fitness_bound(
 
 
 def scenario_label(scenario: Scenario) -> str:
-    """``dlc@36kmh``, with the plant parameters it sets, e.g. ``dlc@36kmh[mu=0.5]``."""
-    label = f"{scenario.maneuver}@{scenario.speed:g}kmh"
+    """``dlc@36kmh`` (a path file: ``path:lap@36kmh``, after its stem), with the plant
+    parameters it sets, e.g. ``dlc@36kmh[mu=0.5]``."""
+    route = scenario.maneuver if scenario.path is None else f"path:{Path(scenario.path).stem}"
+    label = f"{route}@{scenario.speed:g}kmh"
     if scenario.plant_parameters:
         label += (
             "["
