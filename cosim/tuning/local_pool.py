@@ -98,11 +98,10 @@ class LocalExecutor:
     """Evaluate candidates on ``workers`` local processes (spawned, each builds the task once).
 
     Each worker has one candidate running and one queued, so it never waits for the main
-    process between two runs; the candidates of a batch run in parallel and the dearest
-    should come first (the caller's order is kept).  A dead worker breaks a
-    ``ProcessPoolExecutor`` for good; this class
-    then rebuilds the pool and resubmits every unfinished candidate.  Blame is assigned as
-    precisely as the information allows:
+    process between two runs; the candidates of a batch run in parallel, in the caller's
+    order (dearest first is best: the last to finish are then short).  A dead worker breaks
+    a ``ProcessPoolExecutor`` for good; this class then rebuilds the pool and resubmits every
+    unfinished candidate.  Blame is assigned as precisely as the information allows:
 
     - each worker marks a candidate as *started* in shared memory before running it, so
       candidates that were only queued are resubmitted without blame;
