@@ -5,12 +5,14 @@ from __future__ import annotations
 import json
 import math
 from pathlib import Path
-
-import pandas as pd
+from typing import TYPE_CHECKING
 
 from cosim.horizons.study import DEFAULT_STORE, HorizonStudy, open_objective
 from cosim.output_dir import create_output_dir
 from cosim.tuning import HorizonSpace
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 
 def run_grid(
@@ -24,6 +26,7 @@ def run_grid(
     show_progress: bool = True,
 ) -> pd.DataFrame:
     """Evaluate the whole domain; writes grid.csv, heatmap.png and best.json."""
+    import pandas as pd  # here, not at import: a script's workers re-import its imports
     from tqdm import tqdm
 
     from cosim.tuning import best_of_grid, evaluate_grid, plot_grid_heatmap

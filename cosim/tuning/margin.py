@@ -14,11 +14,12 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Any
-
-import pandas as pd
+from typing import TYPE_CHECKING, Any
 
 from cosim.tuning.errors import TuningInputError
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 __all__ = ["StabilityMargin", "margin_from_grid", "probe_margin"]
 

@@ -21,13 +21,14 @@ import os
 import sqlite3
 from datetime import UTC, datetime
 from pathlib import Path
-from typing import Any
-
-import pandas as pd
+from typing import TYPE_CHECKING, Any
 
 from cosim.file_hash import sha256_of_file
 from cosim.tuning.errors import TuningError, TuningInputError
 from cosim.tuning.evaluation import Evaluation, canonical_json, to_jsonable
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 __all__ = ["Evaluation", "EvaluationStore", "context_key", "evaluation_key", "file_sha256"]
 
@@ -231,6 +232,8 @@ class EvaluationStore:
                     "context_key": ckey,
                 }
             )
+        import pandas as pd  # here: opening the store stays light
+
         frame = pd.DataFrame.from_records(records, columns=candidate_fields + _CORE_COLUMNS)
         return frame.astype({"fitness": float, "completed": bool, "wall_time_s": float})
 
