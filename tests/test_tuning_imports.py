@@ -37,3 +37,22 @@ def test_write_run_is_still_importable_from_the_package():
     from cosim.closedloop.outputs import write_run as direct
 
     assert write_run is direct
+
+
+def test_engines_and_commands_import_light():
+    """A local worker imports neither Dask's asyncio nor the plotting stack; a script that
+    imports the commands (its workers re-import it) pulls in no pandas either."""
+    code = (
+        "import sys\n"
+        "import cosim.tuning.executors, cosim.tuning.local_pool\n"
+        "dask = ('asyncio', 'distributed')\n"
+        "heavy = [m for m in (*dask, 'pandas', 'matplotlib') if m in sys.modules]\n"
+        "assert not heavy, heavy\n"
+        "from cosim.horizons import run_grid, run_tune, study_from_options\n"
+        "import cosim.tuning.store, cosim.tuning.margin\n"
+        "heavy = [m for m in ('pandas', 'matplotlib') if m in sys.modules]\n"
+        "assert not heavy, heavy\n"
+    )
+    root = Path(__file__).resolve().parent.parent
+    run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=root)
+    assert run.returncode == 0, run.stderr
