@@ -12,7 +12,7 @@ from cosim.errors import CosimError, FMUError, MappingError, ScenarioError
 from cosim.interrupts import EXIT_INTERRUPTED, interrupted_exit_code, signals_as_interrupts
 
 DEFAULT_WORKERS = 2
-STORE_HELP = "cosim_evaluations.sqlite in the working folder"  # horizon_commands.DEFAULT_STORE
+STORE_HELP = "cosim_evaluations.sqlite in the working folder"  # cosim.horizons.study.DEFAULT_STORE
 EXIT_USAGE = 2
 
 
@@ -282,7 +282,19 @@ def _study_base(args: argparse.Namespace) -> tuple[dict | None, dict]:
         from cosim.closedloop import load_scenario
 
         base = load_scenario(args.scenario).to_dict()
-    return base, _overrides(args)
+    overrides = _overrides(args)
+    if getattr(args, "path", None):
+        overrides["path"] = args.path
+    return base, overrides
+
+
+def _maneuvers(args: argparse.Namespace, base: dict | None) -> list[str]:
+    """``--maneuver`` values, else ``path`` with ``--path``, else the scenario file's."""
+    if args.maneuver:
+        return args.maneuver
+    if getattr(args, "path", None):
+        return ["path"]
+    return [base["maneuver"] if base else "dlc"]
 
 
 def _space(args: argparse.Namespace):
@@ -293,7 +305,7 @@ def _space(args: argparse.Namespace):
 
 
 def _store(args: argparse.Namespace) -> str:
-    from cosim.horizon_commands import DEFAULT_STORE
+    from cosim.horizons.study import DEFAULT_STORE
 
     return args.store or DEFAULT_STORE
 
@@ -306,10 +318,10 @@ def _workers(args: argparse.Namespace) -> int:
 
 
 def _study(args: argparse.Namespace):
-    from cosim.horizon_commands import study_from_options
+    from cosim.horizons.study import study_from_options
 
     base, overrides = _study_base(args)
-    maneuvers = args.maneuver or [base["maneuver"] if base else "dlc"]
+    maneuvers = _maneuvers(args, base)
     speeds = args.speed or [base["speed_kmh"] if base else 36.0]
     perturbations = None
     if getattr(args, "perturbations", None):
@@ -326,7 +338,7 @@ def _tune(args: argparse.Namespace) -> int:
     space = _space(args)  # the cheap checks first: the study imports pandas and opens the FMU
     if args.schedule:
         return _tune_schedule(args, space)
-    from cosim.horizon_commands import run_tune
+    from cosim.horizons.tune import run_tune
 
     study = _study(args)
     result = run_tune(
@@ -347,7 +359,7 @@ def _tune(args: argparse.Namespace) -> int:
 
 def _tune_schedule(args: argparse.Namespace, space) -> int:
     """``tune --schedule``: one tuning per ``--speed``, then the schedule file."""
-    from cosim.horizon_commands import run_schedule_tune
+    from cosim.horizons.schedule import run_schedule_tune
 
     target = Path(args.schedule)
     if target.is_dir() or not target.parent.is_dir():
@@ -355,12 +367,13 @@ def _tune_schedule(args: argparse.Namespace, space) -> int:
     base, overrides = _study_base(args)
     speeds = args.speed or [base["speed_kmh"] if base else 36.0]
     schedule, results = run_schedule_tune(
-        base, maneuvers=args.maneuver or [base["maneuver"] if base else "dlc"], speeds_kmh=speeds,
+        base, maneuvers=_maneuvers(args, base), speeds_kmh=speeds,
         schedule_path=args.schedule, out_dir=args.out, space=space, w_lat=args.w_lat,
         w_yaw=args.w_yaw, mode=args.combine, optimizer=args.optimizer, pop_size=args.pop,
         max_iter=args.iters,
         seed=args.seed, store_path=_store(args), workers=_workers(args),
-        scheduler=args.scheduler, show_progress=not args.no_progress, **overrides,
+        scheduler=args.scheduler, show_progress=not args.no_progress, overwrite=args.overwrite,
+        **overrides,
     )  # fmt: skip
     for band, result in zip(schedule.bands, results, strict=True):
         print(f"{band.label()}: Np = {band.np}, Nc = {band.nc} (tuned at {band.tuned_speed_kmh:g} "
@@ -380,7 +393,7 @@ def _simulated(result: object, scenarios: int) -> str:
 
 def _grid(args: argparse.Namespace) -> int:
     space = _space(args)
-    from cosim.horizon_commands import run_grid
+    from cosim.horizons.grid import run_grid
     from cosim.tuning import best_of_grid
 
     study = _study(args)
@@ -405,14 +418,14 @@ def _grid(args: argparse.Namespace) -> int:
 
 def _compare(args: argparse.Namespace) -> int:
     space = _space(args)
-    from cosim.horizon_commands import run_compare
+    from cosim.horizons.compare import run_compare
 
     base, overrides = _study_base(args)
     df = run_compare(
         base, out_dir=args.out, speeds_kmh=args.speed or (36.0, 54.0), space=space,
         optimizer=args.optimizer, pop_size=args.pop, max_iter=args.iters, seed=args.seed,
         store_path=_store(args), workers=_workers(args), scheduler=args.scheduler,
-        show_progress=not args.no_progress, w_lat=args.w_lat,
+        show_progress=not args.no_progress, overwrite=args.overwrite, w_lat=args.w_lat,
         w_yaw=args.w_yaw, **overrides,
     )  # fmt: skip
     print(df[["maneuver", "speed_kmh", "controller", "np", "nc", "max_abs_lateral_error_m",
@@ -453,6 +466,11 @@ def _add_tuning_options(
         p.add_argument("--search", choices=["fraction", "unit", "box"], default="fraction",
                        help="how the optimizer searches (Np, Nc): Nc as a fraction of Np, "
                        "the unit square, or the paper's box with repair")  # fmt: skip
+
+
+def _add_path_option(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--path", help="waypoint CSV (X, Y[, speed, psi]) instead of --maneuver; "
+                   "its content keys the store (default: none)")  # fmt: skip
 
 
 def _add_out_options(p: argparse.ArgumentParser, text: str) -> None:
@@ -520,6 +538,7 @@ def _parser() -> argparse.ArgumentParser:
     p = sub.add_parser("tune", help="tune Np and Nc by optimisation over co-simulations")
     _add_run_options(p, multiple=True)
     _add_tuning_options(p, optimizer=True)
+    _add_path_option(p)
     p.add_argument("--schedule", help="tune each --speed on its own and write this horizon "
                    "schedule TOML, docs/schedule.md (default: none)")  # fmt: skip
     p.set_defaults(handler=_tune)
@@ -527,6 +546,7 @@ def _parser() -> argparse.ArgumentParser:
     p = sub.add_parser("grid", help="evaluate every (Np, Nc) of a domain, draw a heatmap")
     _add_run_options(p, multiple=True)
     _add_tuning_options(p, optimizer=False)
+    _add_path_option(p)
     p.set_defaults(handler=_grid)
 
     p = sub.add_parser("compare", help="the paper's Tables 3 and 4: MPC, NN-MPC, ISSA+MPC")

@@ -20,7 +20,7 @@ PLANAR_FMU = ROOT / "fmus" / "vehicle_planar.fmu"
 WORKER = """
 import json, sys
 from cosim.closedloop import build_scenario, run_closed_loop
-from cosim.horizon_task import FitnessWeights, horizon_task_factory
+from cosim.horizons.task import FitnessWeights, horizon_task_factory
 from cosim.tuning.evaluation import Penalty
 heavy = lambda: sorted(m for m in ("pandas", "matplotlib") if m in sys.modules)
 scenario = build_scenario(maneuver="dlc", speed_kmh=36.0, plant=sys.argv[1])

@@ -13,7 +13,7 @@ from conftest import PLANAR_FMU
 
 from cosim.closedloop import build_scenario, run_closed_loop
 from cosim.errors import ScenarioError
-from cosim.horizon_commands import HorizonStudy, run_grid, run_tune, study_from_options
+from cosim.horizons import HorizonStudy, run_grid, run_tune, study_from_options
 from cosim.tuning import HorizonSpace
 
 
@@ -138,10 +138,17 @@ def test_tune_resumes_from_store_without_resimulating(tmp_path, study):
 
 @pytest.mark.slow
 def test_compare_writes_tables_with_paper_numbers(tmp_path):
+    earlier = {"dlc_54kmh/overview.png", "tune_lane_change_54kmh/result.json", "comparison.md"}
+    for name in [*earlier, "notes.txt"]:  # an earlier compare at 54 km/h, and a user's file
+        (tmp_path / "cmp" / name).parent.mkdir(parents=True, exist_ok=True)
+        (tmp_path / "cmp" / name).write_text("earlier")
     run = cosim("compare", "--out", str(tmp_path / "cmp"), "--speed", "36", "--np-range", "8",
                 "12", "--nc-range", "1", "5", "--pop", "4", "--iters", "2", "--store",
-                str(tmp_path / "s.sqlite"), "--no-progress")  # fmt: skip
+                str(tmp_path / "s.sqlite"), "--no-progress", "--overwrite")  # fmt: skip
     assert run.returncode == 0, run.stderr
+    left = {p.name for p in (tmp_path / "cmp").iterdir()}
+    assert left == {"comparison.csv", "comparison.md", "notes.txt", "dlc_36kmh",
+                    "lane_change_36kmh", "tune_dlc_36kmh", "tune_lane_change_36kmh"}  # fmt: skip
     df = pd.read_csv(tmp_path / "cmp" / "comparison.csv")
     assert len(df) == 6 and set(df.controller) == {"MPC", "NN-MPC", "ISSA+MPC"}
     mpc = df[(df.maneuver == "dlc") & (df.controller == "MPC")].iloc[0]
@@ -192,10 +199,83 @@ def test_dask_local_cluster_gives_the_same_best_as_local_workers(tmp_path, study
     )  # fmt: skip
 
 
+def test_overwrite_removes_the_case_folders_of_an_earlier_run_only(tmp_path):
+    from cosim.horizons.compare import OUTPUT_FILES
+    from cosim.horizons.compare import OUTPUT_FOLDERS as COMPARE
+    from cosim.horizons.outputs import remove_earlier_outputs
+    from cosim.horizons.schedule import OUTPUT_FOLDERS as SCHEDULE
+
+    ours = ["dlc_54kmh", "tune_lane_change_40.5kmh", "speed_36kmh", "comparison.csv"]
+    theirs = ["dlc_54kmh_notes", "slalom_36kmh", "tune_dlc", "speed_fast", "notes.txt"]
+    for name in ours + theirs:
+        if name.endswith((".csv", ".txt")):
+            (tmp_path / name).write_text("x")
+        else:
+            (tmp_path / name).mkdir()
+    (tmp_path / "dlc_54kmh" / "overview.png").write_text("x")
+    remove_earlier_outputs(tmp_path, OUTPUT_FILES, COMPARE)
+    left = {p.name for p in tmp_path.iterdir()}
+    assert left == {"speed_36kmh", *theirs}
+    remove_earlier_outputs(tmp_path, (), SCHEDULE)
+    assert {p.name for p in tmp_path.iterdir()} == set(theirs)
+    remove_earlier_outputs(tmp_path / "absent", OUTPUT_FILES, COMPARE)  # nothing to remove
+
+
+def test_the_store_context_hashes_the_sources_that_decide_a_result():
+    from pathlib import Path
+
+    from cosim.horizons.study import source_files
+
+    root = Path(__file__).resolve().parent.parent
+    names = {p.relative_to(root).as_posix() for p in source_files()}
+    for name in ("cosim/horizons/task.py", "cosim/closedloop/runner.py", "controller/mpc.py",
+                 "cosim/plant/mapped_plant.py", "cosim/plant/native/cvode_rhs.c"):  # fmt: skip
+        assert name in names
+    assert "cosim/horizons/study.py" not in names and "cosim/tuning/store.py" not in names
+
+
+def _write_path(file, shift_m=1.0):
+    """A 60 m lane change of ``shift_m`` as a waypoint CSV (X, Y in m)."""
+    x = [float(i) for i in range(61)]
+    rows = [f"{a:g},{shift_m / (1 + math.exp(-(a - 30) / 4)):.6f}" for a in x]
+    file.write_text("X,Y\n" + "\n".join(rows) + "\n")
+    return file
+
+
+def test_a_path_study_is_keyed_by_the_waypoints_not_the_file_name(tmp_path):
+    from cosim.tuning import context_key
+
+    def key_of(file):
+        study = study_from_options(base={"plant": str(PLANAR_FMU)}, maneuvers=["path"],
+                                   speeds=[36.0], path=str(file))  # fmt: skip
+        assert study.label == f"path:{file.stem}@36kmh"
+        return context_key(study.context())
+
+    first = key_of(_write_path(tmp_path / "lap.csv"))
+    assert key_of(_write_path(tmp_path / "copy.csv")) == first
+    assert key_of(_write_path(tmp_path / "lap.csv", shift_m=1.5)) != first
+
+
+@pytest.mark.slow
+def test_grid_runs_a_path_file(tmp_path):
+    lap = _write_path(tmp_path / "lap.csv")
+    run = cosim("grid", "--path", str(lap), "--plant", str(PLANAR_FMU), "--np-range", "8", "9",
+                "--nc-range", "1", "1", "--workers", "1", "--out", str(tmp_path / "g"),
+                "--store", str(tmp_path / "s.sqlite"), "--no-progress")  # fmt: skip
+    assert run.returncode == 0, run.stderr
+    grid = pd.read_csv(tmp_path / "g" / "grid.csv")
+    assert len(grid) == 2 and grid.completed.all() and (grid.fitness < 0.05).all()
+    assert "path:lap@36kmh" in run.stdout
+    again = cosim("grid", "--path", str(lap), "--plant", str(PLANAR_FMU), "--np-range", "8",
+                  "9", "--nc-range", "1", "1", "--out", str(tmp_path / "g2"), "--store",
+                  str(tmp_path / "s.sqlite"), "--no-progress")  # fmt: skip
+    assert again.returncode == 0 and "0 simulated, 2 store hits" in again.stdout
+
+
 def test_change_against_a_diverged_mpc_run_is_undefined():
     """A change in % against an MPC run that diverged (its error is the divergence stop) is
     not reported; against a completed one it is."""
-    from cosim.horizon_commands import _reduction
+    from cosim.horizons.compare import _reduction
 
     df = pd.DataFrame({
         "maneuver": ["dlc"] * 4, "speed_kmh": [36.0, 36.0, 54.0, 54.0],
