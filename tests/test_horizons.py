@@ -247,7 +247,7 @@ def test_a_path_study_is_keyed_by_the_waypoints_not_the_file_name(tmp_path):
 
     def key_of(file):
         study = study_from_options(base={"plant": str(PLANAR_FMU)}, maneuvers=["path"],
-                                   speeds=[36.0], path=str(file))  # fmt: skip
+                                   speeds_kmh=[36.0], path=str(file))  # fmt: skip
         assert study.label == f"path:{file.stem}@36kmh"
         return context_key(study.context())
 
