@@ -2,11 +2,10 @@
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field, fields
 from typing import Any
-
-import osqp
 
 from controller.discretize import DISCRETIZATIONS
 from controller.params import VehicleParams
@@ -15,7 +14,7 @@ from controller.validation import check_int, check_real
 __all__ = [
     "KERNELS",
     "MPCConfig",
-    "OSQP_SETTING_NAMES",
+    "osqp_setting_names",
     "OUTPUT_MODES",
     "PAPER_DELTA_MAX",
     "QP_SOLVERS",
@@ -25,9 +24,15 @@ OUTPUT_MODES = ("path", "paper")
 QP_SOLVERS = ("daqp", "osqp")
 KERNELS = ("auto", "native", "python")
 PAPER_DELTA_MAX = math.radians(2.5)  # Eq. 14
-OSQP_SETTING_NAMES = frozenset(
-    name for name in dir(osqp.OSQP().ext.OSQPSettings) if not name.startswith("_")
-)
+
+
+@functools.cache
+def osqp_setting_names() -> frozenset[str]:
+    """OSQP's setting names, read from the installed OSQP (imported only when asked: a
+    controller on DAQP never loads OSQP and scipy.sparse)."""
+    import osqp
+
+    return frozenset(name for name in dir(osqp.OSQP().ext.OSQPSettings) if not name.startswith("_"))
 
 
 @dataclass(frozen=True)
@@ -174,11 +179,13 @@ class MPCConfig:
             raise TypeError(
                 f"MPCConfig.osqp_settings must be a dict, got {type(self.osqp_settings).__name__}"
             )
-        unknown = sorted(set(self.osqp_settings) - OSQP_SETTING_NAMES)
+        unknown = (
+            sorted(set(self.osqp_settings) - osqp_setting_names()) if self.osqp_settings else []
+        )
         if unknown:
             raise ValueError(
                 f"unknown OSQP setting(s) {unknown} in MPCConfig.osqp_settings; valid: "
-                f"{sorted(OSQP_SETTING_NAMES)}"
+                f"{sorted(osqp_setting_names())}"
             )
         put("osqp_settings", dict(self.osqp_settings))
         for name in ("polish", "whiten", "accept_inaccurate"):

@@ -33,18 +33,19 @@ import math
 import time
 import warnings
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import daqp
 import numpy as np
-import osqp
-import scipy.sparse as sp
-from osqp.interface import OSQPException, SolverStatus
-from scipy.linalg import lapack
+
+if TYPE_CHECKING:  # OSQP and scipy are imported on the OSQP path only: DAQP needs neither
+    import osqp
+    import scipy.sparse as sp
 
 __all__ = ["CondensedQP", "QPResult"]
 
-_SOLVED = int(SolverStatus.OSQP_SOLVED)
-_INACCURATE = int(SolverStatus.OSQP_SOLVED_INACCURATE)
+_SOLVED = 1  # OSQP's SolverStatus.OSQP_SOLVED (a test checks it against OSQP)
+_INACCURATE = 2  # SolverStatus.OSQP_SOLVED_INACCURATE
 _DAQP_STATUS = {
     1: "solved",
     2: "solved (soft constraints violated)",
@@ -204,6 +205,9 @@ class CondensedQP:
         x_warm: np.ndarray | None,
         t0: float,
     ) -> QPResult:
+        from osqp.interface import OSQPException
+        from scipy.linalg import lapack
+
         q = self._q
         if self.whiten:
             chol, info = lapack.dpotrf(self._h, lower=1, clean=1)
@@ -266,6 +270,9 @@ class CondensedQP:
         return aw
 
     def _setup(self, a: np.ndarray, q: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> None:
+        import osqp
+        import scipy.sparse as sp
+
         if self.whiten:
             p = sp.identity(self.n, format="csc")
             a_csc = _csc(a, self._osqp_a_csc)
@@ -295,6 +302,8 @@ def _csc_pattern(mask: np.ndarray) -> _Pattern:
 
 def _csc(dense: np.ndarray, pat: _Pattern) -> sp.csc_matrix:
     """CSC matrix with exactly the pattern ``pat`` (explicit zeros kept)."""
+    import scipy.sparse as sp
+
     return sp.csc_matrix((dense[pat.rows, pat.cols], pat.rows, pat.indptr), shape=pat.shape)
 
 

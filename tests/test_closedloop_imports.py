@@ -29,10 +29,12 @@ task = factory()  # what a worker process builds once
 evaluation = task({"np": 20, "nc": 5})  # and runs per candidate
 task.close()
 after_worker = heavy()
+solvers = sorted(m for m in ("osqp", "scipy") if m in sys.modules)  # DAQP needs neither
 if len(sys.argv) > 2:  # negative control: reading a run's table imports pandas
     run_closed_loop(scenario.with_horizons(20, 5)).timeseries
 print(json.dumps({"completed": evaluation.completed, "fitness": evaluation.fitness,
-                  "after_worker": after_worker, "after_table": heavy()}))
+                  "after_worker": after_worker, "after_table": heavy(),
+                  "solvers": solvers}))
 """
 
 
@@ -49,6 +51,7 @@ def test_worker_evaluation_imports_neither_pandas_nor_matplotlib():
     out = _worker()
     assert out["completed"] and 0 < out["fitness"] < 0.1  # the candidate really ran
     assert out["after_worker"] == []
+    assert out["solvers"] == []  # nor OSQP and scipy, on the default DAQP
 
 
 @pytest.mark.slow

@@ -180,3 +180,12 @@ def test_condensed_qp_pattern_is_fixed_across_updates():
     assert len(shapes) == 1
     # structural zeros of Theta (move j acts from step j+1) are not in the pattern
     assert a.nnz == 3 + 6 + 1 + 4 * (6 * 3 - 3) + 4 * 6
+
+
+def test_status_codes_are_osqps():
+    from osqp.interface import SolverStatus
+
+    from controller import qp
+
+    assert qp._SOLVED == int(SolverStatus.OSQP_SOLVED)
+    assert qp._INACCURATE == int(SolverStatus.OSQP_SOLVED_INACCURATE)

@@ -23,12 +23,11 @@ import numpy as np
 
 from controller import ReferencePath, make_maneuver
 from controller.speed_profile import SpeedProfile
-from controller.spline_path import WaypointPath, smooth_waypoints
-from controller.waypoints import read_waypoints
 from cosim.errors import ScenarioError
 from cosim.validators import check_real
 
 if TYPE_CHECKING:
+    from controller.spline_path import WaypointPath
     from cosim.closedloop.scenario import Scenario
 
 PATH_MANEUVER = "path"
@@ -128,6 +127,9 @@ def load_path_file(
 def _load(
     file: str, _mtime: int, _size: int, smoothing: float, wheelbase: float, delta_max: float
 ) -> WaypointPath:
+    from controller.spline_path import smooth_waypoints  # scipy's splines: path files only
+    from controller.waypoints import read_waypoints
+
     try:
         return smooth_waypoints(
             read_waypoints(file), smoothing=smoothing, wheelbase=wheelbase, delta_max=delta_max
