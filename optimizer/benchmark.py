@@ -21,10 +21,8 @@ import csv
 import json
 import os
 import platform
-import signal
 import sys
 import time
-from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from dataclasses import dataclass
 from functools import partial
 from pathlib import Path
@@ -42,6 +40,7 @@ from optimizer.benchmark_report import (
     summarize,
 )
 from optimizer.functions import FUNCTION_NAMES, benchmark_function
+from optimizer.pool import ProcessPool
 from optimizer.ssa_reference import ssa_xue_reference
 
 #: the four optimisers plus two cross-checks: ISSA read literally, SSA as Xue's code
@@ -219,11 +218,6 @@ def _done_keys(path: Path) -> set[tuple[str, str, int]]:
     return set(zip(frame["algorithm"], frame["function"], frame["seed"].astype(int), strict=True))
 
 
-def _ignore_sigint() -> None:
-    """Workers leave Ctrl-C to the main process, which stops the pool and keeps the results."""
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-
-
 def _execute(jobs: list[Job], workers: int, sink: _Sink, show_progress: bool = True) -> None:
     from tqdm.auto import tqdm
 
@@ -243,29 +237,10 @@ def _run_jobs(jobs: list[Job], workers: int, sink: _Sink, bar: Any) -> None:
             sink.add(row, curve)
             report(done, row)
         return
-    with ProcessPoolExecutor(max_workers=workers, initializer=_ignore_sigint) as pool:
-        pending: set[Future] = set()
-        queue = iter(jobs)
-        done = 0
-        try:
-            for job in queue:
-                pending.add(pool.submit(run_job, job))
-                if len(pending) >= 4 * workers:
-                    break
-            while pending:
-                finished, pending = wait(pending, return_when=FIRST_COMPLETED)
-                for future in finished:
-                    row, curve = future.result()
-                    sink.add(row, curve)
-                    done += 1
-                    report(done, row)
-                    nxt = next(queue, None)
-                    if nxt is not None:
-                        pending.add(pool.submit(run_job, nxt))
-        except BaseException:
-            for future in pending:
-                future.cancel()
-            raise
+    with ProcessPool(workers, ignore_sigint=True) as pool:  # Ctrl-C reaches this process only
+        for done, (row, curve) in enumerate(pool.as_completed(run_job, jobs), start=1):
+            sink.add(row, curve)
+            report(done, row)
 
 
 def _load_invocations(path: Path, resume: bool) -> list[dict]:

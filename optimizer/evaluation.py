@@ -23,10 +23,10 @@ import os
 import pickle
 import warnings
 from collections.abc import Callable, Iterable
-from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
 
+from optimizer.pool import ProcessPool
 from optimizer.problem import Problem
 
 Objective = Callable[[np.ndarray], float]
@@ -40,7 +40,8 @@ def _serial_map(func: Objective, points: Iterable[np.ndarray]) -> list[float]:
 
 
 class _PoolMap:
-    """A local process pool created for one run, used as a map in submission order."""
+    """A local process pool (:class:`~optimizer.pool.ProcessPool`) created for one run, used as
+    a map in submission order."""
 
     def __init__(self, func: Objective, processes: int) -> None:
         try:
@@ -51,16 +52,13 @@ class _PoolMap:
                 f"(a module-level function or object); {func!r} is not ({exc}). "
                 "Use workers=1 or pass a map-like callable."
             ) from None
-        self.processes = processes
-        self.executor = ProcessPoolExecutor(max_workers=processes)
+        self.pool = ProcessPool(processes)
 
     def __call__(self, func: Objective, points: Iterable[np.ndarray]) -> list[float]:
-        items = list(points)
-        chunksize = max(1, len(items) // (4 * self.processes))
-        return list(self.executor.map(func, items, chunksize=chunksize))
+        return self.pool.map(func, points)
 
     def close(self) -> None:
-        self.executor.shutdown(wait=True, cancel_futures=True)
+        self.pool.close()
 
 
 def resolve_workers(workers: Workers, func: Objective) -> tuple[MapLike, Callable[[], None]]:

@@ -1,0 +1,80 @@
+"""The optimizer package's one local process pool.
+
+Two ways of using it: :meth:`ProcessPool.map` returns results in submission order (the
+optimizers' ``workers=N``, scipy's semantics), :meth:`ProcessPool.as_completed` yields them as
+they finish with a bounded number in flight (``bench-optimizers``, which writes every finished
+run at once so that an interrupted benchmark keeps them).
+"""
+
+from __future__ import annotations
+
+import signal
+from collections.abc import Callable, Iterable, Iterator
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from typing import Any
+
+__all__ = ["ProcessPool"]
+
+
+def _ignore_sigint() -> None:
+    """Workers leave Ctrl-C to the main process, which stops the pool and keeps the results."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+class ProcessPool:
+    """A pool of ``processes`` local worker processes; use as a context manager or
+    :meth:`close` it.
+
+    Args:
+        processes: number of worker processes (>= 1).
+        ignore_sigint: workers ignore Ctrl-C, so that only the main process sees it.
+    """
+
+    def __init__(self, processes: int, *, ignore_sigint: bool = False) -> None:
+        self.processes = int(processes)
+        self._executor = ProcessPoolExecutor(
+            max_workers=self.processes, initializer=_ignore_sigint if ignore_sigint else None
+        )
+
+    def map(self, func: Callable[[Any], Any], items: Iterable[Any]) -> list[Any]:
+        """``[func(x) for x in items]`` on the workers, in chunks, in submission order."""
+        items = list(items)
+        chunksize = max(1, len(items) // (4 * self.processes))
+        return list(self._executor.map(func, items, chunksize=chunksize))
+
+    def as_completed(
+        self, func: Callable[[Any], Any], items: Iterable[Any], window: int = 4
+    ) -> Iterator[Any]:
+        """``func(x)`` for every item, yielded as each finishes; at most ``window`` tasks per
+        worker are queued at a time. Leaving the loop early (an exception, Ctrl-C) cancels
+        what has not started."""
+        queue = iter(items)
+        pending: set[Future] = set()
+        try:
+            for item in queue:
+                pending.add(self._executor.submit(func, item))
+                if len(pending) >= window * self.processes:
+                    break
+            while pending:
+                finished, pending = wait(pending, return_when=FIRST_COMPLETED)
+                for future in finished:
+                    yield future.result()
+                    nxt = next(queue, _END)
+                    if nxt is not _END:
+                        pending.add(self._executor.submit(func, nxt))
+        finally:
+            for future in pending:
+                future.cancel()
+
+    def close(self) -> None:
+        """Stop the workers (queued tasks are cancelled, running ones finish)."""
+        self._executor.shutdown(wait=True, cancel_futures=True)
+
+    def __enter__(self) -> ProcessPool:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+_END = object()
