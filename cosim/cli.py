@@ -336,6 +336,9 @@ def _study(args: argparse.Namespace):
 
 def _tune(args: argparse.Namespace) -> int:
     space = _space(args)  # the cheap checks first: the study imports pandas and opens the FMU
+    from cosim.tuning.tune import check_tune_settings
+
+    check_tune_settings(args.optimizer, args.pop, args.iters, args.seed)
     if args.schedule:
         return _tune_schedule(args, space)
     from cosim.horizons.tune import run_tune
@@ -418,6 +421,9 @@ def _grid(args: argparse.Namespace) -> int:
 
 def _compare(args: argparse.Namespace) -> int:
     space = _space(args)
+    from cosim.tuning.tune import check_tune_settings
+
+    check_tune_settings(args.optimizer, args.pop, args.iters, args.seed)  # before pandas loads
     from cosim.horizons.compare import run_compare
 
     base, overrides = _study_base(args)

@@ -81,6 +81,8 @@ bad = [
     ["robustness", "--speed", "-5", "--out", "o3"], ["inspect-path", "nope.csv"],
     ["grid", "--np-range", "40", "5", "--nc-range", "1", "5", "--out", "o4"],
     ["tune", "--np-range", "40", "5", "--out", "o5"],
+    ["compare", "--pop", "0", "--out", "o6"], ["compare", "--optimizer", "nope", "--out", "o7"],
+    ["tune", "--iters", "0", "--out", "o8"],
 ]
 codes = []
 for argv in [["--help"], *bad]:
@@ -101,6 +103,6 @@ def test_cli_rejects_bad_arguments_before_importing_pandas_or_matplotlib(tmp_pat
     )  # fmt: skip
     assert run.returncode == 0, run.stderr
     out = json.loads(run.stdout.splitlines()[-1])
-    assert out["codes"] == [0, 2, 2, 2, 2, 2, 2]
+    assert out["codes"] == [0, 2, 2, 2, 2, 2, 2, 2, 2, 2]
     assert out["heavy"] == []
     assert not any(tmp_path.iterdir())  # nothing written for a rejected command

@@ -17,6 +17,7 @@ from cosim.horizons.study import DEFAULT_STORE, study_from_options
 from cosim.horizons.tune import run_tune
 from cosim.output_dir import create_output_dir
 from cosim.tuning import HorizonSpace
+from cosim.tuning.tune import check_tune_settings
 
 PAPER_HORIZONS = {"dlc": (12, 3), "lane_change": (12, 5)}
 NN_MPC_HORIZONS = (35, 5)
@@ -51,6 +52,7 @@ def run_compare(
 
     With ``overwrite``, the files and case folders an earlier compare left in ``out_dir``
     are removed when the first result is written (:mod:`cosim.horizons.outputs`)."""
+    check_tune_settings(optimizer, pop_size, max_iter, seed)  # before anything is written
     out = Path(out_dir)
     rows = []
     for maneuver, speed in itertools.product(PAPER_HORIZONS, speeds_kmh):

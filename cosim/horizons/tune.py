@@ -9,6 +9,7 @@ from typing import Any
 from cosim.horizons.study import DEFAULT_STORE, HorizonStudy, open_objective
 from cosim.tuning import HorizonSpace, StoredObjective
 from cosim.tuning.margin import StabilityMargin, probe_margin
+from cosim.tuning.tune import check_tune_settings
 
 
 def run_tune(
@@ -33,6 +34,7 @@ def run_tune(
     ``result.stability_margin``."""
     from cosim.tuning.tune import tune
 
+    check_tune_settings(optimizer, pop_size, max_iter, seed)  # before the store is opened
     with open_objective(
         study, space, store_path=store_path, workers=workers, scheduler=scheduler
     ) as objective:

@@ -116,6 +116,27 @@ def _check_positive_int(value: Any, name: str) -> int:
     return check_int(name, value, error=TuningInputError)
 
 
+def check_tune_settings(
+    optimizer: str,
+    pop_size: Any,
+    max_iter: Any,
+    seed: Any,
+    optimizers: Mapping[str, OptimizerFunction] | None = None,
+) -> tuple[OptimizerFunction, int, int]:
+    """The optimizer function and the checked population and iteration counts; a
+    :class:`TuningInputError` naming the bad value (callers check before writing anything)."""
+    function = resolve_optimizer(optimizer, optimizers)
+    pop_size = _check_positive_int(pop_size, "pop_size")
+    if pop_size < 2:
+        raise TuningInputError(f"pop_size must be an integer >= 2, got {pop_size}")
+    max_iter = _check_positive_int(max_iter, "max_iter")
+    if seed is not None and (
+        isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0
+    ):
+        raise TuningInputError(f"seed must be None or an integer >= 0, got {seed!r}")
+    return function, pop_size, max_iter
+
+
 def _write_json(path: Path, data: dict[str, Any]) -> None:
     tmp = path.with_suffix(path.suffix + ".tmp")
     tmp.write_text(json.dumps(data, indent=2) + "\n")
@@ -146,16 +167,10 @@ def tune(
     evaluations began, writes the partial result and re-raises (an error before any
     evaluation leaves an earlier ``result.json`` untouched).
     """
-    function = resolve_optimizer(optimizer, optimizers)
+    function, pop_size, max_iter = check_tune_settings(
+        optimizer, pop_size, max_iter, seed, optimizers
+    )
     name = optimizer.lower()
-    pop_size = _check_positive_int(pop_size, "pop_size")
-    if pop_size < 2:
-        raise TuningInputError(f"pop_size must be an integer >= 2, got {pop_size}")
-    max_iter = _check_positive_int(max_iter, "max_iter")
-    if seed is not None and (
-        isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0
-    ):
-        raise TuningInputError(f"seed must be None or an integer >= 0, got {seed!r}")
     params = dict(optimizer_params or {})
     out = Path(out_dir)
     if out.exists() and not out.is_dir():
