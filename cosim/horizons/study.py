@@ -13,7 +13,6 @@ from __future__ import annotations
 import contextlib
 import hashlib
 import itertools
-import math
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -23,6 +22,7 @@ from cosim.closedloop import Scenario, build_scenario
 from cosim.errors import ScenarioError
 from cosim.horizons.task import (
     FitnessWeights,
+    check_scenarios,
     fitness_bound,
     horizon_task_factory,
     scenario_label,
@@ -40,6 +40,7 @@ from cosim.tuning import (
 )
 from cosim.tuning.evaluation import COMBINE_MODES
 from cosim.tuning.objective import ScenarioStoredObjective
+from cosim.validators import check_real
 
 DEFAULT_STORE = "cosim_evaluations.sqlite"
 CONTEXT_VERSION = 1
@@ -60,17 +61,8 @@ class HorizonStudy:
             raise ScenarioError(
                 f"--combine must be one of {', '.join(COMBINE_MODES)}, got {self.mode!r}"
             )
-        if (
-            isinstance(self.k, bool)
-            or not isinstance(self.k, int | float)
-            or not (math.isfinite(self.k) and self.k >= 0)
-        ):
-            raise ScenarioError(f"k of mean+std (--k) must be a finite number >= 0, got {self.k!r}")
-        if not self.scenarios:
-            raise ScenarioError("at least one scenario is needed")
-        labels = [scenario_label(s) for s in self.scenarios]
-        if len(set(labels)) != len(labels):
-            raise ScenarioError(f"scenarios must differ in manoeuvre or speed, got {labels}")
+        check_real("k of mean+std (--k)", self.k, nonnegative=True, error=ScenarioError)
+        check_scenarios(self.scenarios)
         if self.penalty is None:
             bound = fitness_bound(list(self.scenarios), self.weights, self.mode, self.k)
             object.__setattr__(self, "penalty", Penalty(bound))

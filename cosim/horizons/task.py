@@ -21,6 +21,7 @@ from __future__ import annotations
 import functools
 import math
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -94,6 +95,16 @@ def scenario_label(scenario: Scenario) -> str:
     return label
 
 
+def check_scenarios(scenarios: Sequence[Scenario]) -> None:
+    """A study needs at least one scenario, and no two with the same label (one fitness per
+    manoeuvre, speed and plant parameters)."""
+    if not scenarios:
+        raise ScenarioError("at least one scenario is needed")
+    labels = [scenario_label(s) for s in scenarios]
+    if len(set(labels)) != len(labels):
+        raise ScenarioError(f"scenarios must differ in manoeuvre or speed, got {labels}")
+
+
 class HorizonTask:
     """``task({"np": .., "nc": ..}) -> Evaluation`` over fixed scenarios, plants kept open."""
 
@@ -105,11 +116,7 @@ class HorizonTask:
         penalty: Penalty | None = None,
         k: float = 1.0,
     ) -> None:
-        if not scenarios:
-            raise ScenarioError("at least one scenario is needed")
-        labels = [scenario_label(s) for s in scenarios]
-        if len(set(labels)) != len(labels):
-            raise ScenarioError(f"scenarios must differ in manoeuvre or speed, got {labels}")
+        check_scenarios(scenarios)
         self.scenarios = scenarios
         self.weights = weights or FitnessWeights()
         self.mode = mode
