@@ -22,7 +22,7 @@ import time
 from collections import deque
 from collections.abc import Iterable, Iterator
 from concurrent.futures.process import BrokenProcessPool
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from cosim.tuning.errors import TuningError, TuningInputError
 from cosim.tuning.evaluation import Evaluation, Penalty, failed
@@ -39,6 +39,9 @@ from cosim.tuning.worker import (
     run_task,
 )
 from cosim.validators import check_int
+
+if TYPE_CHECKING:  # imported where the pool is built: workers import this module too
+    from optimizer.pool import ProcessPool
 
 _RING = 4096  # slots of the shared "task started" table; far more than tasks in flight
 _PARENT_POLL_S = 0.5
@@ -138,19 +141,21 @@ class LocalExecutor:
         """How many times a worker process died (each death rebuilds the pool)."""
         self._ctx = multiprocessing.get_context("spawn")
         self._started = None if in_process else self._ctx.Array("q", _RING, lock=False)
-        self._pool: cf.ProcessPoolExecutor | None = None
+        self._pool: ProcessPool | None = None
         self._task: Task | None = None
         self._sid = 0
         self._closed = False
 
     # -- pool management --------------------------------------------------------------------
 
-    def _get_pool(self) -> cf.ProcessPoolExecutor:
+    def _get_pool(self) -> ProcessPool:
         if self._closed:
             raise TuningError("the executor is closed")
         if self._pool is None:
-            self._pool = cf.ProcessPoolExecutor(
-                max_workers=self.workers,
+            from optimizer.pool import ProcessPool
+
+            self._pool = ProcessPool(
+                self.workers,
                 mp_context=self._ctx,
                 initializer=_init_worker,
                 initargs=(self.factory, self._started, os.getpid()),
@@ -179,14 +184,8 @@ class LocalExecutor:
         if pool is None:
             return
         if terminate:
-            terminate_workers = getattr(pool, "terminate_workers", None)  # Python >= 3.14
-            if terminate_workers is not None:
-                terminate_workers()
-            else:
-                for process in list((getattr(pool, "_processes", None) or {}).values()):
-                    if process.is_alive():
-                        process.terminate()
-        pool.shutdown(wait=True, cancel_futures=True)
+            pool.terminate()
+        pool.close()
 
     def _submit(self, candidate: Candidate) -> tuple[cf.Future, int]:
         sid = self._sid
@@ -283,7 +282,7 @@ class LocalExecutor:
         Returns the new count of consecutive deaths without a started candidate, the failed
         evaluations of candidates that died twice, and an error if the factory itself crashes.
         """
-        processes = list((getattr(self._pool, "_processes", None) or {}).values())
+        processes = self._pool.worker_processes() if self._pool is not None else []
         self.worker_deaths += 1
         self._discard_pool(terminate=True)
         details = self._exit_details(processes)
