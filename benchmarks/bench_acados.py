@@ -59,6 +59,7 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass, replace
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -133,11 +134,13 @@ def preload_libraries() -> None:
 
     lib_dir = Path(acados.LIB_DIR)
     for pattern in ("libblasfeo.so", "libhpipm.so", "libqpOASES_e.so*", "libacados.so"):
-        lib = sorted(lib_dir.glob(pattern))[-1]  # the versioned name the dependants ask for
-        ctypes.CDLL(str(lib), mode=ctypes.RTLD_GLOBAL)
+        found = sorted(lib_dir.glob(pattern))
+        if not found:
+            raise OSError(f"acados installation incomplete: no {pattern} in {lib_dir}")
+        ctypes.CDLL(str(found[-1]), mode=ctypes.RTLD_GLOBAL)  # the versioned name asked for
 
 
-def bicycle_rhs_casadi(x, delta, cfg: MPCConfig):
+def bicycle_rhs_casadi(x: Any, delta: Any, cfg: MPCConfig) -> Any:
     """CasADi copy of :func:`controller.model.bicycle_rhs` (same equations and parameters)."""
     import casadi as ca
 

@@ -53,10 +53,13 @@ def build_shared(
     fd, tmp = tempfile.mkstemp(suffix=".so", dir=target.parent)
     os.close(fd)
     cmd = [cc, *flags, "-shared", "-fPIC", "-o", tmp, str(source), *link]
-    proc = subprocess.run(cmd, capture_output=True, text=True)
-    if proc.returncode != 0:
-        os.unlink(tmp)
-        first = (proc.stderr.strip().splitlines() or ["no output"])[0]
-        raise OSError(f"compiling {source.name} failed: {first}")
-    os.replace(tmp, target)  # atomic: concurrent workers see a whole file or none
+    try:
+        proc = subprocess.run(cmd, capture_output=True, text=True)
+        if proc.returncode != 0:
+            first = (proc.stderr.strip().splitlines() or ["no output"])[0]
+            raise OSError(f"compiling {source.name} failed: {first}")
+        os.replace(tmp, target)  # atomic: concurrent workers see a whole file or none
+    finally:
+        if os.path.exists(tmp):  # a failed build (or a compiler that vanished) leaves nothing
+            os.unlink(tmp)
     return target

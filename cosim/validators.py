@@ -14,7 +14,9 @@ from cosim.errors import CosimError
 __all__ = ["check_int", "check_real", "is_number"]
 
 
-def check_int(name: str, value: object, *, minimum: int = 1, error=CosimError) -> int:
+def check_int(
+    name: str, value: object, *, minimum: int = 1, error: type[Exception] = CosimError
+) -> int:
     """``value`` as an int ``>= minimum``."""
     return validation.check_int(name, value, minimum=minimum, error=error, type_error=error)
 
@@ -25,7 +27,7 @@ def check_real(
     *,
     positive: bool = False,
     nonnegative: bool = False,
-    error=CosimError,
+    error: type[Exception] = CosimError,
 ) -> float:
     """``value`` as a finite float, optionally ``> 0`` or ``>= 0``."""
     return validation.check_real(

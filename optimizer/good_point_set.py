@@ -69,7 +69,7 @@ def good_point_set(n_points: int, dim: int, p: float) -> np.ndarray:
     """``n_points`` good points in the unit cube ``[0, 1)^dim`` for the given ``p``."""
     n_points = check_int("n_points", n_points, 1)
     dim = check_int("dim", dim, 1)
-    check_real("p", p, positive=True)
+    p = check_real("p", p, positive=True)
     j = np.arange(1, dim + 1)
     r = np.mod(2.0 * np.cos(2.0 * np.pi * j / p), 1.0)  # Eq. 22
     i = np.arange(1, n_points + 1)[:, None]

@@ -126,6 +126,11 @@ def test_without_a_compiler_auto_uses_numpy_and_native_is_refused(dlc, tmp_path,
     assert step.solved
     with pytest.raises(RuntimeError, match="kernel 'native' cannot be used: no C compiler"):
         LTVMPC(MPCConfig(kernel="native"))
+    from cosim.closedloop import build_scenario
+    from cosim.errors import ScenarioError
+
+    with pytest.raises(ScenarioError, match="controller: kernel 'native' cannot be used: no C"):
+        build_scenario(maneuver="dlc", controller={"kernel": "native"}).mpc_config()
     fresh = make_maneuver("dlc")
     assert fresh._native_path() is None
     assert np.array_equal(fresh.sample_table(np.linspace(-5.0, 200.0, 50)), expected)

@@ -280,7 +280,7 @@ def _summary(
 
 
 def _controller(
-    scenario: Scenario, config: Any
+    scenario: Scenario, config: MPCConfig
 ) -> tuple[LTVMPC | ScheduledMPC, HorizonSchedule | None]:
     """The scenario's LTVMPC, or a ScheduledMPC when it has a horizon schedule."""
     if scenario.horizons is None:

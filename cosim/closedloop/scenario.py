@@ -112,11 +112,19 @@ class Scenario:
         return self.speed_kmh / 3.6
 
     def mpc_config(self) -> MPCConfig:
-        """The controller settings as a validated :class:`controller.MPCConfig`."""
+        """The controller settings as a validated :class:`controller.MPCConfig`; a
+        ``kernel = "native"`` that cannot be built here is refused."""
         try:
-            return MPCConfig.from_dict(dict(self.controller))
+            config = MPCConfig.from_dict(dict(self.controller))
         except (TypeError, ValueError) as exc:
             raise ScenarioError(f"controller: {exc}") from None
+        if config.kernel == "native":
+            from controller.native_kernel import unavailable_reason
+
+            reason = unavailable_reason()
+            if reason is not None:
+                raise ScenarioError(f"controller: kernel 'native' cannot be used: {reason}")
+        return config
 
     def with_horizons(self, np: int, nc: int) -> Scenario:  # noqa: A002 - the paper's names
         """Fixed horizons (Np, Nc); they replace a horizon schedule."""

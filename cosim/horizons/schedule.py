@@ -13,6 +13,7 @@ from cosim.horizons.study import study_from_options
 from cosim.horizons.tune import run_tune
 from cosim.output_dir import create_output_dir
 from cosim.tuning import HorizonSpace
+from cosim.tuning.tune import check_tune_settings
 
 OUTPUT_FOLDERS = re.compile(f"speed_{SPEED}")  # one per tuned speed
 
@@ -44,6 +45,10 @@ def run_schedule_tune(
                 "scheduler", "show_progress"}  # fmt: skip
     options = {k: v for k, v in tune_options.items() if k in run_keys}
     overrides = {k: v for k, v in tune_options.items() if k not in run_keys}
+    check_tune_settings(
+        options.get("optimizer", "issa"), options.get("pop_size", 30),
+        options.get("max_iter", 50), options.get("seed", 0),
+    )  # fmt: skip  # before earlier results are removed or a folder is made
     speeds = sorted(speeds_kmh)
     if len(set(speeds)) != len(speeds):
         raise ScenarioError(f"--speed values must differ for a schedule, got {list(speeds)}")

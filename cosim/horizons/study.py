@@ -199,6 +199,7 @@ def check_scenario(scenario: Scenario) -> None:
     reference (a manoeuvre, or a path file read and smoothed) and the plant's start."""
     from cosim.closedloop.reference import run_reference
 
+    scenario.mpc_config()
     run_reference(scenario)
     plant = open_plant(scenario.plant, scenario.mapping, interface=scenario.interface)
     try:

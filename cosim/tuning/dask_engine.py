@@ -125,7 +125,8 @@ class DaskExecutor:
     ``scheduler`` is the scheduler's address (``tcp://HOST:PORT``).  The address is checked
     before connecting, so an unreachable or wrong address fails within ``connect_timeout``
     seconds with a one-line :class:`TuningError`.  The workers need this project installed
-    (they import :mod:`cosim.tuning.executors` and whatever the factory uses).
+    (they import :mod:`cosim.tuning.dask_engine`, :mod:`cosim.tuning.worker` and whatever the
+    factory uses).
 
     Each worker thread builds the task once, on its first candidate.  When a worker process
     dies, Dask restarts it (under a nanny) and reruns only the tasks it was running; a

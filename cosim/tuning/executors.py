@@ -36,6 +36,10 @@ class Executor(Protocol):
         """Release the workers."""
         ...
 
+    def __enter__(self) -> Executor: ...
+
+    def __exit__(self, *exc: object) -> None: ...
+
 
 def make_executor(
     factory: TaskFactory,

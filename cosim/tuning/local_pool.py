@@ -342,6 +342,8 @@ class LocalExecutor:
         """Shut the worker processes down (idempotent)."""
         self._closed = True
         self._discard_pool(terminate=False)
+        if self._task is not None:  # in-process mode: the task's plants are open here
+            close_task(self._task)
         self._task = None
 
     def __enter__(self) -> LocalExecutor:

@@ -44,8 +44,8 @@ class StoredObjective:
         Where evaluations are kept, and the settings (plant hash, scenarios, controller)
         that together with the candidate identify an evaluation.
     executor
-        A :class:`~cosim.tuning.executors.LocalExecutor` or
-        :class:`~cosim.tuning.executors.DaskExecutor` (anything with ``map_unordered``).
+        A :class:`~cosim.tuning.local_pool.LocalExecutor` or
+        :class:`~cosim.tuning.dask_engine.DaskExecutor` (anything with ``map_unordered``).
     to_candidate
         Maps an optimizer point to a candidate dict, e.g. ``HorizonSpace.to_candidate``.
     penalty
