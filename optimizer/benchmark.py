@@ -29,16 +29,8 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import pandas as pd
 
 from optimizer import OPTIMIZERS, issa
-from optimizer.benchmark_report import (
-    issa_wins,
-    markdown_tables,
-    plot_convergence,
-    rank_test_table,
-    summarize,
-)
 from optimizer.functions import FUNCTION_NAMES, benchmark_function
 from optimizer.pool import ProcessPool
 from optimizer.ssa_reference import ssa_xue_reference
@@ -214,6 +206,8 @@ class _Sink:
 def _done_keys(path: Path) -> set[tuple[str, str, int]]:
     if not path.exists():
         return set()
+    import pandas as pd  # here: a rejected command line never pays for pandas
+
     frame = pd.read_csv(path)
     return set(zip(frame["algorithm"], frame["function"], frame["seed"].astype(int), strict=True))
 
@@ -252,6 +246,16 @@ def _load_invocations(path: Path, resume: bool) -> list[dict]:
 
 def write_report(out: Path, args: argparse.Namespace, invocations: list[dict]) -> str:
     """Summaries and plots from whatever ``results.csv``/``curves.csv`` hold; returns the md."""
+    import pandas as pd
+
+    from optimizer.benchmark_report import (
+        issa_wins,
+        markdown_tables,
+        plot_convergence,
+        rank_test_table,
+        summarize,
+    )
+
     results = pd.read_csv(out / "results.csv")
     if results.empty:
         return ""

@@ -83,6 +83,7 @@ bad = [
     ["tune", "--np-range", "40", "5", "--out", "o5"],
     ["compare", "--pop", "0", "--out", "o6"], ["compare", "--optimizer", "nope", "--out", "o7"],
     ["tune", "--iters", "0", "--out", "o8"],
+    ["bench-optimizers", "--functions", "nope", "--out", "o9"],
 ]
 codes = []
 for argv in [["--help"], *bad]:
@@ -103,6 +104,6 @@ def test_cli_rejects_bad_arguments_before_importing_pandas_or_matplotlib(tmp_pat
     )  # fmt: skip
     assert run.returncode == 0, run.stderr
     out = json.loads(run.stdout.splitlines()[-1])
-    assert out["codes"] == [0, 2, 2, 2, 2, 2, 2, 2, 2, 2]
+    assert out["codes"] == [0, 2, 2, 2, 2, 2, 2, 2, 2, 2, 2]
     assert out["heavy"] == []
     assert not any(tmp_path.iterdir())  # nothing written for a rejected command
