@@ -317,17 +317,22 @@ def _workers(args: argparse.Namespace) -> int:
     return DEFAULT_WORKERS if args.workers is None else args.workers
 
 
+def _perturbations(args: argparse.Namespace):
+    """The ``--perturbations`` set, or ``None``."""
+    if not getattr(args, "perturbations", None):
+        return None
+    from cosim.perturbations import load_perturbations
+
+    return load_perturbations(args.perturbations)
+
+
 def _study(args: argparse.Namespace):
     from cosim.horizons.study import study_from_options
 
     base, overrides = _study_base(args)
     maneuvers = _maneuvers(args, base)
     speeds = args.speed or [base["speed_kmh"] if base else 36.0]
-    perturbations = None
-    if getattr(args, "perturbations", None):
-        from cosim.perturbations import load_perturbations
-
-        perturbations = load_perturbations(args.perturbations)
+    perturbations = _perturbations(args)
     return study_from_options(
         base=base, maneuvers=maneuvers, speeds_kmh=speeds, mode=args.combine, w_lat=args.w_lat,
         w_yaw=args.w_yaw, perturbations=perturbations, k=args.k, **overrides,
@@ -429,6 +434,7 @@ def _compare(args: argparse.Namespace) -> int:
     base, overrides = _study_base(args)
     df = run_compare(
         base, out_dir=args.out, speeds_kmh=args.speed or (36.0, 54.0), space=space,
+        perturbations=_perturbations(args), mode=args.combine, k=args.k,
         optimizer=args.optimizer, pop_size=args.pop, max_iter=args.iters, seed=args.seed,
         store_path=_store(args), workers=_workers(args), scheduler=args.scheduler,
         show_progress=not args.no_progress, overwrite=args.overwrite, w_lat=args.w_lat,
@@ -557,7 +563,7 @@ def _parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("compare", help="the paper's Tables 3 and 4: MPC, NN-MPC, ISSA+MPC")
     _add_run_options(p, multiple=True, maneuver=False)
-    _add_tuning_options(p, optimizer=True, several=False)
+    _add_tuning_options(p, optimizer=True)
     p.set_defaults(handler=_compare)
 
     p = sub.add_parser("robustness", help="one controller setting over plant perturbations")

@@ -286,3 +286,35 @@ def test_change_against_a_diverged_mpc_run_is_undefined():
     assert got[0] == 0.0 and got[1] == pytest.approx(50.0)
     assert got[2] is None or pd.isna(got[2])
     assert got[3] is None or pd.isna(got[3])
+
+
+@pytest.mark.slow
+def test_compare_tunes_over_a_perturbation_set_and_compares_on_the_nominal_plant(tmp_path):
+    members = tmp_path / "set.toml"
+    members.write_text('[[perturbation]]\nname = "nominal"\n\n'
+                       '[[perturbation]]\nname = "mu 0.8"\nmu = 0.8\n')  # fmt: skip
+    store = tmp_path / "s.sqlite"
+    run = cosim("compare", "--plant", str(PLANAR_FMU), "--out", str(tmp_path / "cmp"), "--speed",
+                "36", "--np-range", "8", "10", "--nc-range", "1", "2", "--pop", "3", "--iters",
+                "1", "--workers", "1", "--store", str(store), "--no-progress", "--perturbations",
+                str(members), "--combine", "max")  # fmt: skip
+    assert run.returncode == 0, run.stderr
+    df = pd.read_csv(tmp_path / "cmp" / "comparison.csv")
+    tuned = df[df.controller == "ISSA+MPC"]
+    assert (tuned.tuned_over == "set.toml (max)").all()
+    assert df[df.controller != "ISSA+MPC"].tuned_over.isna().all()
+    assert "perturbation set set.toml (max)" in (tmp_path / "cmp" / "comparison.md").read_text()
+    # compared on the nominal plant: the tuned row is the nominal run of its horizons
+    row = tuned[tuned.maneuver == "dlc"].iloc[0]
+    nominal = build_scenario({"plant": str(PLANAR_FMU)}, maneuver="dlc", speed_kmh=36.0)
+    direct = run_closed_loop(nominal.with_horizons(int(row.np), int(row.nc))).summary
+    assert row.max_abs_lateral_error_m == pytest.approx(direct.max_abs_lateral_error_m, rel=1e-9)
+    # the tuning simulated both members: the store holds the mu = 0.8 scenario too
+    import sqlite3
+
+    with sqlite3.connect(store) as conn:
+        contexts = [
+            json.loads(c) for (c,) in conn.execute("SELECT DISTINCT context FROM evaluations")
+        ]
+    mus = {s["plant_parameters"].get("mu") for c in contexts for s in c["scenarios"]}
+    assert mus == {None, 0.8}

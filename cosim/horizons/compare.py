@@ -16,6 +16,7 @@ from cosim.horizons.outputs import SPEED, remove_earlier_outputs
 from cosim.horizons.study import DEFAULT_STORE, study_from_options
 from cosim.horizons.tune import run_tune
 from cosim.output_dir import create_output_dir
+from cosim.perturbations import PerturbationSet
 from cosim.tuning import HorizonSpace
 from cosim.tuning.tune import check_tune_settings
 
@@ -46,18 +47,30 @@ def run_compare(
     scheduler: str | None = None,
     show_progress: bool = True,
     overwrite: bool = False,
+    perturbations: PerturbationSet | None = None,
+    mode: str = "sum",
+    k: float = 1.0,
     **overrides: Any,
 ) -> pd.DataFrame:
     """MPC with the paper's horizons, the NN-MPC horizons, and ISSA-tuned horizons.
 
+    With ``perturbations`` the horizons are tuned robustly: over the scenario under every
+    perturbation of the set, combined by ``mode`` (``sum``, ``max``, ``mean+std`` with ``k``);
+    the three controllers are then compared on the nominal scenario, as without.
     With ``overwrite``, the files and case folders an earlier compare left in ``out_dir``
     are removed when the first result is written (:mod:`cosim.horizons.outputs`)."""
     check_tune_settings(optimizer, pop_size, max_iter, seed)  # before anything is written
     out = Path(out_dir)
     rows = []
+    tuned_over = (
+        "nominal" if perturbations is None else f"{Path(perturbations.source).name} ({mode})"
+    )
     for maneuver, speed in itertools.product(PAPER_HORIZONS, speeds_kmh):
-        study = study_from_options(base=base, maneuvers=[maneuver], speeds_kmh=[speed], **overrides)
-        scenario = study.scenarios[0]
+        case = {"base": base, "maneuvers": [maneuver], "speeds_kmh": [speed], **overrides}
+        study = study_from_options(**case)
+        scenario = study.scenarios[0]  # the nominal one: the controllers are compared on it
+        if perturbations is not None:  # tuned over the perturbed scenarios
+            study = study_from_options(**case, perturbations=perturbations, mode=mode, k=k)
         if overwrite and not rows:
             remove_earlier_outputs(out, OUTPUT_FILES, OUTPUT_FOLDERS)
         create_output_dir(out)
@@ -87,6 +100,7 @@ def run_compare(
                 "max_abs_steering_rad": s.max_abs_steering_rad,
                 "fitness": study.weights.fitness(s) if s.completed else None,
                 "paper_max_abs_lateral_error_m": paper.get(name),
+                "tuned_over": tuned_over if name == tuned_name else None,
             })  # fmt: skip
             runs.append((f"{name} (Np={np_}, Nc={nc})", result))
         plot_runs(runs, out / f"{maneuver}_{speed:g}kmh", title=f"{maneuver} at {speed:g} km/h")
@@ -148,6 +162,15 @@ def comparison_markdown(df: pd.DataFrame) -> str:
             ]
             horizons = " / ".join(dict.fromkeys(pairs))
             lines.append(f"| {name} | {horizons} | " + " | ".join(cells) + " |")
+        lines.append("")
+    robust = sorted(
+        {t for t in df.get("tuned_over", pd.Series(dtype=object)).dropna()} - {"nominal"}
+    )
+    if robust:
+        lines.append(
+            f"The tuned horizons were tuned robustly, over the perturbation set {robust[0]}; "
+            "every controller is compared on the nominal plant."
+        )
         lines.append("")
     lines.append(
         "Changes in brackets are relative to MPC with the paper's fixed horizons. The paper's "
