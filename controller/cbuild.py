@@ -7,15 +7,17 @@ an edited source is rebuilt and an unchanged one is loaded from the cache.
 
 from __future__ import annotations
 
+import ctypes
 import hashlib
 import os
 import shutil
 import subprocess
+import sys
 import tempfile
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 
-__all__ = ["build_shared", "cache_dir", "find_compiler"]
+__all__ = ["build_shared", "cache_dir", "find_compiler", "open_shared"]
 
 
 def cache_dir() -> Path:
@@ -63,3 +65,14 @@ def build_shared(
         if os.path.exists(tmp):  # a failed build (or a compiler that vanished) leaves nothing
             os.unlink(tmp)
     return target
+
+
+def open_shared(build: Callable[[], Path], what: str) -> tuple[ctypes.CDLL | None, str | None]:
+    """The library ``build()`` compiles (or finds cached), loaded; else ``None`` and the
+    one-line reason (no compiler, a failed build, a platform without these builds)."""
+    if not sys.platform.startswith("linux") and sys.platform != "darwin":
+        return None, f"{what} not built on {sys.platform}"
+    try:
+        return ctypes.CDLL(str(build())), None
+    except (OSError, ImportError) as exc:
+        return None, str(exc).splitlines()[0]

@@ -19,7 +19,6 @@ conversion.
 from __future__ import annotations
 
 import ctypes
-import sys
 import threading
 from ctypes import POINTER, c_double, c_int
 from pathlib import Path
@@ -27,7 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from controller.actuator import actuator_pole
-from controller.cbuild import build_shared
+from controller.cbuild import build_shared, open_shared
 from controller.config import MPCConfig
 
 __all__ = ["NativeKernel", "NativePath", "load_library", "unavailable_reason"]
@@ -75,13 +74,10 @@ def load_library() -> ctypes.CDLL | None:
     global _library, _unavailable
     if _library is not None or _unavailable is not None:
         return _library
-    if not sys.platform.startswith("linux") and sys.platform != "darwin":
-        _unavailable = f"native kernel not built on {sys.platform}"
-        return None
-    try:
-        lib = ctypes.CDLL(str(build_shared(SOURCE, _FLAGS, link=("-lm",))))
-    except OSError as exc:
-        _unavailable = str(exc).splitlines()[0]
+    lib, _unavailable = open_shared(
+        lambda: build_shared(SOURCE, _FLAGS, link=("-lm",)), "native kernel"
+    )
+    if lib is None:
         return None
     vp = ctypes.c_void_p
     lib.mpc_kernel_run.argtypes = [vp]

@@ -3,7 +3,7 @@ computed from the runner's numpy record (columns of :mod:`cosim.closedloop.times
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -29,28 +29,10 @@ def _rms(values: np.ndarray) -> float | None:
     return float(np.sqrt(np.mean(values**2))) if values.size else None
 
 
-@dataclass(frozen=True)
-class Metrics:
-    """The error, steering and timing metrics of a record (``None``: nothing to compute)."""
-
-    simulated_time_s: float
-    steps: int
-    max_abs_lateral_error_m: float | None
-    rms_lateral_error_m: float | None
-    mean_abs_lateral_error_m: float | None
-    max_abs_yaw_error_rad: float | None
-    mean_abs_yaw_error_rad: float | None
-    max_abs_lateral_accel_mps2: float | None
-    max_abs_steering_rad: float | None
-    steering_saturated_steps: int
-    steering_saturated_fraction: float
-    controller_step_median_ms: float | None
-    controller_step_p95_ms: float | None
-
-
-def measure(record: np.ndarray) -> Metrics:
-    """Metrics over all rows of ``record`` (one per sample; a row without a controller step
-    has ``delta`` NaN)."""
+def measure(record: np.ndarray) -> dict[str, Any]:
+    """The error, steering and timing metrics over all rows of ``record`` (one per sample; a
+    row without a controller step has ``delta`` NaN), by their
+    :class:`~cosim.closedloop.summary.RunSummary` field names (``None``: nothing to compute)."""
 
     def col(name: str) -> np.ndarray:
         return record[:, INDEX[name]]
@@ -60,7 +42,7 @@ def measure(record: np.ndarray) -> Metrics:
     steps = int(controlled.sum())
     saturated = int(np.count_nonzero(col("saturated")[controlled] == 1.0))
     lateral, yaw = col("lateral_error"), col("yaw_error")
-    return Metrics(
+    return dict(
         simulated_time_s=float(col("time")[-1]) if len(record) else 0.0,
         steps=steps,
         max_abs_lateral_error_m=_max_abs(lateral),

@@ -16,7 +16,7 @@ import math
 import sys
 import time
 from collections import deque
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 from operator import itemgetter
 from typing import TYPE_CHECKING, Any
 
@@ -267,14 +267,14 @@ def _summary(
         steering_bound_rad=config.delta_max,
         qp_failures=int(mpc.failures),
         wall_time_s=wall,
-        real_time_factor=metrics.simulated_time_s / wall if wall > 0 else None,
+        real_time_factor=metrics["simulated_time_s"] / wall if wall > 0 else None,
         plant=scenario.plant,
         mapping=scenario.mapping,
         progress=_progress(record, reference, scenario, _duration(scenario, reference)),
         path=scenario.path,
         longitudinal_kind=plant.longitudinal_kind if plant.has_longitudinal else None,
         qp_inaccurate=mpc.inaccurate,
-        **asdict(metrics),
+        **metrics,
         **scheduled,
     )
 

@@ -22,14 +22,13 @@ from __future__ import annotations
 import ctypes
 import functools
 import hashlib
-import sys
 from ctypes import POINTER, c_char_p, c_double, c_int, c_int64, c_long, c_uint32, c_void_p
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from controller.cbuild import build_shared
+from controller.cbuild import build_shared, open_shared
 from cosim.errors import FMUError
 
 INTEGRATORS = ("auto", "native", "python")
@@ -73,13 +72,8 @@ def load_library() -> ctypes.CDLL | None:
     global _library, _unavailable
     if _library is not None or _unavailable is not None:
         return _library
-    if not sys.platform.startswith("linux") and sys.platform != "darwin":
-        _unavailable = f"native integrator not built on {sys.platform}"
-        return None
-    try:
-        lib = ctypes.CDLL(str(_build()))
-    except (OSError, ImportError) as exc:
-        _unavailable = str(exc).splitlines()[0]
+    lib, _unavailable = open_shared(_build, "native integrator")
+    if lib is None:
         return None
     vp = c_void_p
     lib.shim_create.restype = vp
