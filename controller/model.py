@@ -1,9 +1,11 @@
 """The 3-DOF dynamic bicycle model of the paper (Eq. 1) and its analytic Jacobians.
 
 State ``x = [ydot, xdot, phi, phidot, Y, X]`` (body lateral and longitudinal velocity, yaw, yaw
-rate, global position), input ``u = delta`` (front wheel angle, rad). Linear tyres with
-slip angles ``alpha_f = delta - (ydot + lf phidot) / xdot`` and ``alpha_r = (lr phidot - ydot) /
-xdot``; front/rear axle lateral forces ``Fyf = 2 Ccf alpha_f``, ``Fyr = 2 Ccr alpha_r``:
+rate, global position), input ``u = delta`` (front wheel angle, rad). Slip angles
+``alpha_f = delta - (ydot + lf phidot) / xdot`` and ``alpha_r = (lr phidot - ydot) / xdot``;
+front/rear axle lateral forces ``Fyf = 2 Ccf alpha_f``, ``Fyr = 2 Ccr alpha_r`` (linear tyres,
+the paper's), or with a finite ``VehicleParams.mu`` the saturating curves of
+:mod:`controller.tyres` (``Fyf = F_f(alpha_f)``, ``Fyr = F_r(alpha_r)``):
 
     m ydotdot  = -m xdot phidot + Fyf + Fyr
     m xdotdot  =  m ydot phidot + 2 (Clf sf + Clr sr) + sign * Fyf * delta
@@ -14,6 +16,8 @@ xdot``; front/rear axle lateral forces ``Fyf = 2 Ccf alpha_f``, ``Fyr = 2 Ccr al
 Eq. 1 as printed multiplies the front yaw-moment term by an extra ``delta``; the paper's own
 Jacobians (A row 4, B entry 4) are those of the equation without it, which is also the physical
 one, so it is left out here. ``sign`` is ``VehicleParams.front_force_x_sign`` (see there).
+The Jacobians are exact: with saturating tyres the axle stiffnesses in them are the curves'
+slopes at the current slip angles (the effective stiffnesses).
 """
 
 from __future__ import annotations
@@ -23,6 +27,7 @@ import math
 import numpy as np
 
 from controller.params import VehicleParams
+from controller.tyres import axle_force, axle_peaks
 
 __all__ = ["N_STATES", "STATE_NAMES", "bicycle_rhs", "bicycle_jacobians"]
 
@@ -53,8 +58,9 @@ def bicycle_jacobians(
     inv_vx2 = inv_vx * inv_vx
     af = d - (vy + lf * r) * inv_vx
     ar = (lr * r - vy) * inv_vx
-    fyf = 2.0 * ccf * af
-    fyr = 2.0 * ccr * ar
+    peak_f, peak_r = axle_peaks(m, lf, lr, p.mu)
+    fyf, k_f = axle_force(af, 2.0 * ccf, peak_f, p.tyre_shape)
+    fyr, k_r = axle_force(ar, 2.0 * ccr, peak_r, p.tyre_shape)
     fx_long = 2.0 * (p.Clf * p.sf + p.Clr * p.sr)
     c, s = math.cos(phi), math.sin(phi)
 
@@ -72,7 +78,8 @@ def bicycle_jacobians(
     # partial derivatives of the slip angles
     daf_dvy, daf_dvx, daf_dr = -inv_vx, (vy + lf * r) * inv_vx2, -lf * inv_vx
     dar_dvy, dar_dvx, dar_dr = -inv_vx, -(lr * r - vy) * inv_vx2, lr * inv_vx
-    k_f, k_r = 2.0 * ccf, 2.0 * ccr
+    # d(Fyf delta)/d delta: k_f (af + d) with linear tyres, in the order the paper's model had
+    dfd = k_f * (af + d) if math.isinf(p.mu) else k_f * d + fyf
 
     jx = np.array(
         [
@@ -108,7 +115,7 @@ def bicycle_jacobians(
     ju = np.array(
         [
             k_f / m,
-            sgn * k_f * (af + d) / m,
+            sgn * dfd / m,
             0.0,
             lf * k_f / iz,
             0.0,

@@ -31,6 +31,7 @@ from controller import native_sources
 from controller.actuator import actuator_pole
 from controller.cbuild import build_library, open_shared
 from controller.config import MPCConfig
+from controller.tyres import axle_peaks
 
 __all__ = ["NativeKernel", "NativePath", "PathData", "load_library", "unavailable_reason"]
 
@@ -55,6 +56,7 @@ class _Kernel(ctypes.Structure):
         *((name, c_int) for name in ("np", "nc", "delay", "zoh", "path_mode", "n_soft")),
         ("channel", c_int * 2),
         *((name, c_int) for name in ("row_angle", "row_eps", "row_soft")),
+        *((name, c_double) for name in ("peak_f", "peak_r", "shape")),
     ]  # fmt: skip
 
 
@@ -144,6 +146,8 @@ class NativeKernel:
         k.m, k.iz, k.ccf, k.ccr, k.lf, k.lr = p.m, p.Iz, p.Ccf, p.Ccr, p.lf, p.lr
         k.sgn = p.front_force_x_sign
         k.fx_long = 2.0 * (p.Clf * p.sf + p.Clr * p.sr)
+        k.peak_f, k.peak_r = axle_peaks(p.m, p.lf, p.lr, p.mu)
+        k.shape = p.tyre_shape
         k.q2_phi, k.q2_lat = 2.0 * cfg.q[0], 2.0 * cfg.q[1]
         k.r2, k.delta_max, k.eps_max = 2.0 * cfg.r, cfg.delta_max, cfg.eps_max
         k.np, k.nc, k.delay = np_, nc, cfg.delay_steps

@@ -42,7 +42,8 @@ class MPCSettings(ctypes.Structure):
         *((name, c_double) for name in ("T", "q_phi", "q_lat", "r", "rho", "delta_max",
                                         "ddelta_max", "eps_max", "e_lat_max", "e_phi_max",
                                         "actuator_tau", "v_min", "primal_tol", "m", "iz", "ccf",
-                                        "ccr", "lf", "lr", "front_force_x_sign", "fx_long")),
+                                        "ccr", "lf", "lr", "front_force_x_sign", "fx_long",
+                                        "mu", "tyre_shape")),
     ]  # fmt: skip
 
 
@@ -69,7 +70,7 @@ def mpc_settings(cfg: MPCConfig) -> MPCSettings:
         e_phi_max=math.inf if cfg.e_phi_max is None else cfg.e_phi_max,
         actuator_tau=cfg.actuator_tau, v_min=cfg.v_min, primal_tol=cfg.eps_abs, m=p.m,
         iz=p.Iz, ccf=p.Ccf, ccr=p.Ccr, lf=p.lf, lr=p.lr, front_force_x_sign=p.front_force_x_sign,
-        fx_long=2.0 * (p.Clf * p.sf + p.Clr * p.sr),
+        fx_long=2.0 * (p.Clf * p.sf + p.Clr * p.sr), mu=p.mu, tyre_shape=p.tyre_shape,
     )  # fmt: skip
 
 

@@ -2,10 +2,14 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import asdict, dataclass, fields
 from typing import Any
 
 from controller.validation import check_real
+
+# the Magic Formula's typical shape factor of the side force (Pacejka and Bakker, 1992)
+DEFAULT_TYRE_SHAPE = 1.3
 
 __all__ = ["VehicleParams"]
 
@@ -45,12 +49,21 @@ class VehicleParams:
     sf: float = 0.0
     sr: float = 0.0
     front_force_x_sign: float = -1.0
+    mu: float = math.inf
+    tyre_shape: float = DEFAULT_TYRE_SHAPE
 
     def __post_init__(self) -> None:
         for name in ("m", "Iz", "Ccf", "Ccr", "lf", "lr", "Clf", "Clr", "sf", "sr"):
             positive = name in ("m", "Iz", "Ccf", "Ccr", "lf", "lr")
             check_real(f"VehicleParams.{name}", getattr(self, name), positive=positive,
                        type_error=ValueError)  # fmt: skip
+        check_real("VehicleParams.mu", self.mu, positive=True, allow_inf=True,
+                   type_error=ValueError)  # fmt: skip
+        check_real("VehicleParams.tyre_shape", self.tyre_shape, type_error=ValueError)
+        if not 1.0 < self.tyre_shape < 2.0:
+            raise ValueError(
+                f"VehicleParams.tyre_shape must be a number in (1, 2), got {self.tyre_shape!r}"
+            )
         if self.front_force_x_sign not in (-1.0, 1.0):
             raise ValueError(
                 f"VehicleParams.front_force_x_sign must be -1 (physical) or +1 (as printed in "

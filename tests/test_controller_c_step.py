@@ -13,7 +13,7 @@ import daqp
 import numpy as np
 import pytest
 
-from controller import LTVMPC, MPCConfig, ReferencePath, make_maneuver, native_kernel
+from controller import LTVMPC, MPCConfig, ReferencePath, VehicleParams, make_maneuver, native_kernel
 from controller import sample_record as sr
 from controller.native_controller import Tuning
 from controller.native_sources import NATIVE_DIR
@@ -80,6 +80,28 @@ def test_the_c_step_builds_the_qp_of_the_numpy_step(mode, disc, tau, delay, soft
     deltas = np.array([[r.delta for r in pair] for pair in results])
     assert np.abs(deltas[:, 0] - deltas[:, 1]).max() < 1e-12
     assert np.abs(np.diff(deltas[:, 0])).max() > 0.5 * MPCConfig().ddelta_max  # it steered
+
+
+@pytest.mark.parametrize(("disc", "tau", "delay"), [("euler", 0.0, 0), ("zoh", 0.2, 2),
+                                                     ("euler", 0.1, 1)])  # fmt: skip
+def test_the_c_step_with_saturating_tyres_builds_the_qp_of_the_numpy_step(disc, tau, delay):
+    """The same with tyres that saturate at 0.5 g, at and past their peaks (measured within
+    2e-13; at 0.3 g, deep past the peaks, ZOH with a lag and two samples of delay makes the
+    model so unstable that the two steps' last bits grow to 1e-8 within 60 steps)."""
+    vehicle = VehicleParams(mu=0.5, tyre_shape=1.6)
+    cfg = MPCConfig(discretization=disc, actuator_tau=tau, delay_steps=delay, vehicle=vehicle)
+    path = make_maneuver("dlc")
+    _, (ref, nat), results = _lockstep(cfg, path, 60, _start(path, 30.0, 0.8, vx=14.0))
+    for a, b in zip(ref, nat, strict=True):
+        for name in ("H", "f", "A", "lower", "upper"):
+            u, v = getattr(a, name), getattr(b, name)
+            finite = np.isfinite(u)
+            assert np.abs(u[finite] - v[finite]).max() <= 2e-11 * max(np.abs(u[finite]).max(), 1)
+    deltas = np.array([[r.delta for r in pair] for pair in results])
+    assert np.abs(deltas[:, 0] - deltas[:, 1]).max() < 1e-12
+    *_, linear = _lockstep(replace(cfg, vehicle=VehicleParams()), path, 60,
+                           _start(path, 30.0, 0.8, vx=14.0))  # fmt: skip
+    assert np.abs(deltas[:, 0] - [pair[0].delta for pair in linear]).max() > 0.005  # it mattered
 
 
 def test_the_qp_comparison_catches_a_tiny_difference():

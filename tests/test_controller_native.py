@@ -8,9 +8,10 @@ import math
 import numpy as np
 import pytest
 
-from controller import LTVMPC, MPCConfig, ReferencePath, make_maneuver, native_kernel
+from controller import LTVMPC, MPCConfig, ReferencePath, VehicleParams, make_maneuver, native_kernel
 from controller.cbuild import build_shared
 from controller.simulate import simulate_bicycle
+from controller.tyres import axle_peaks, peak_slip
 
 needs_native = pytest.mark.skipif(
     native_kernel.unavailable_reason() is not None,
@@ -76,6 +77,34 @@ def test_native_kernel_builds_the_same_qp_as_numpy(dlc, mode, disc, tau, delay, 
                 size = max(np.abs(a[finite]).max(), 1e-300)
                 # measured: <= 5.2e-13 (Euler), <= 5.2e-12 (ZOH, its matrix exponential)
                 assert np.abs(a[finite] - b[finite]).max() <= 2e-11 * size, name
+
+
+@needs_native
+@pytest.mark.parametrize(("mode", "disc", "tau", "delay"),
+                         list(itertools.product(("path", "paper"), ("euler", "zoh"), (0.0, 0.2),
+                                                (0, 2))))  # fmt: skip
+def test_native_kernel_with_saturating_tyres_builds_the_same_qp(dlc, mode, disc, tau, delay):
+    """The same on states whose slip angles lie on both sides of the tyres' peaks."""
+    vehicle = VehicleParams(mu=0.6, tyre_shape=1.7)
+    kw = dict(output_mode=mode, discretization=disc, actuator_tau=tau, delay_steps=delay,
+              vehicle=vehicle)  # fmt: skip
+    rng = np.random.default_rng(21)
+    ref, nat = _pair(np=20, nc=5, **kw)
+    peak = peak_slip(2 * vehicle.Ccf, axle_peaks(vehicle.m, vehicle.lf, vehicle.lr, 0.6)[0], 1.7)
+    beyond = 0
+    for _ in range(30):
+        x, table, u_prev, wheel, sent = _random_inputs(rng, dlc, delay)
+        beyond += abs(wheel - (x[0] + vehicle.lf * x[3]) / max(x[1], 1.0)) > peak
+        for mpc in (ref, nat):
+            mpc._sent.clear()
+            mpc._sent.extend(sent.tolist())
+            mpc._build(x.copy(), table, u_prev, wheel)
+        for name in BUFFERS:
+            a, b = getattr(ref, name), getattr(nat, name)
+            finite = np.isfinite(a)
+            assert np.array_equal(finite, np.isfinite(b)), name
+            assert np.abs(a[finite] - b[finite]).max() <= 2e-11 * np.abs(a[finite]).max(), name
+    assert 3 < beyond < 27
 
 
 @needs_native

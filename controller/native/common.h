@@ -9,6 +9,8 @@
 #define M_PI 3.14159265358979323846
 #endif
 
+#define G_ACCEL 9.81 /* m/s^2 (controller.tyres.G) */
+
 /* Python's float modulo (the sign of the divisor) */
 static inline double py_mod(double a, double b) {
     double r = fmod(a, b);

@@ -18,6 +18,18 @@
 #define YPOS 4
 #define XPOS 5
 
+/* force of one axle at slip angle alpha and its slope: stiffness k, peak force (inf: linear),
+ * shape factor (controller/tyres.py axle_force) */
+static double axle_force(double alpha, double k, double peak, double shape, double *slope) {
+    if (isinf(peak)) {
+        *slope = k;
+        return k * alpha;
+    }
+    double b = k / (shape * peak), x = b * alpha, angle = shape * atan(x);
+    *slope = peak * cos(angle) * shape * b / (1.0 + x * x);
+    return peak * sin(angle);
+}
+
 /* F, dF/dx (row-major 6x6), dF/ddelta of the bicycle model (controller/model.py) */
 static void bicycle(const mpc_kernel *k, const double *x, double d, double *f, double *jx,
                     double *ju) {
@@ -25,7 +37,9 @@ static void bicycle(const mpc_kernel *k, const double *x, double d, double *f, d
     double m = k->m, iz = k->iz, lf = k->lf, lr = k->lr, sgn = k->sgn;
     double inv_vx = 1.0 / vx, inv_vx2 = inv_vx * inv_vx;
     double af = d - (vy + lf * r) * inv_vx, ar = (lr * r - vy) * inv_vx;
-    double fyf = 2.0 * k->ccf * af, fyr = 2.0 * k->ccr * ar;
+    double kf, kr;
+    double fyf = axle_force(af, 2.0 * k->ccf, k->peak_f, k->shape, &kf);
+    double fyr = axle_force(ar, 2.0 * k->ccr, k->peak_r, k->shape, &kr);
     double c = cos(phi), s = sin(phi);
     f[0] = -vx * r + (fyf + fyr) / m;
     f[1] = vy * r + (k->fx_long + sgn * fyf * d) / m;
@@ -35,7 +49,8 @@ static void bicycle(const mpc_kernel *k, const double *x, double d, double *f, d
     f[5] = vx * c - vy * s;
     double daf_dvy = -inv_vx, daf_dvx = (vy + lf * r) * inv_vx2, daf_dr = -lf * inv_vx;
     double dar_dvy = -inv_vx, dar_dvx = -(lr * r - vy) * inv_vx2, dar_dr = lr * inv_vx;
-    double kf = 2.0 * k->ccf, kr = 2.0 * k->ccr;
+    /* d(Fyf delta)/d delta: kf (af + d) with linear tyres, in the order of the paper's model */
+    double dfd = isinf(k->peak_f) ? kf * (af + d) : kf * d + fyf;
     double row[NV][NV] = {
         {(kf * daf_dvy + kr * dar_dvy) / m, -r + (kf * daf_dvx + kr * dar_dvx) / m, 0.0,
          -vx + (kf * daf_dr + kr * dar_dr) / m, 0.0, 0.0},
@@ -49,7 +64,7 @@ static void bicycle(const mpc_kernel *k, const double *x, double d, double *f, d
     };
     memcpy(jx, row, sizeof row);
     ju[0] = kf / m;
-    ju[1] = sgn * kf * (af + d) / m;
+    ju[1] = sgn * dfd / m;
     ju[2] = 0.0;
     ju[3] = lf * kf / iz;
     ju[4] = 0.0;

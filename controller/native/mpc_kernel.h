@@ -22,6 +22,7 @@ typedef struct {
     int np, nc, delay, zoh, path_mode, n_soft;
     int channel[2];      /* per soft channel: 0 yaw, 1 lateral */
     int row_angle, row_eps, row_soft;
+    double peak_f, peak_r, shape; /* axle peak forces [N] (inf: linear tyres), shape factor */
 } mpc_kernel;
 
 /* doubles of scratch the kernel needs in `work` */

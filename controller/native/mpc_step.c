@@ -28,12 +28,13 @@ struct mpc_ctrl {
 static int settings_ok(const mpc_settings *s) {
     const double *pos[] = {&s->T, &s->r, &s->rho, &s->delta_max, &s->ddelta_max, &s->eps_max,
                            &s->e_lat_max, &s->e_phi_max, &s->v_min, &s->primal_tol, &s->m,
-                           &s->iz};
+                           &s->iz, &s->mu};
     for (size_t i = 0; i < sizeof pos / sizeof pos[0]; i++)
         if (!(*pos[i] > 0.0)) return 0; /* also refuses NaN */
     return s->np >= 1 && s->nc >= 1 && s->nc <= s->np && s->delay_steps >= 0 &&
            s->iter_limit >= 1 && s->q_phi >= 0.0 && s->q_lat >= 0.0 &&
-           s->actuator_tau >= 0.0 && isfinite(s->T) && isfinite(s->actuator_tau);
+           s->actuator_tau >= 0.0 && isfinite(s->T) && isfinite(s->actuator_tau) &&
+           s->tyre_shape > 1.0 && s->tyre_shape < 2.0;
 }
 
 /* the QP's fixed rows: increment and slack bounds, command rows, the slack columns */
@@ -82,6 +83,10 @@ static void bind_kernel(mpc_ctrl *c) {
     k->lr = s->lr;
     k->sgn = s->front_force_x_sign;
     k->fx_long = s->fx_long;
+    double weight = s->mu * s->m * G_ACCEL / (s->lf + s->lr); /* axle peaks: mu times the loads */
+    k->peak_f = weight * s->lr;
+    k->peak_r = weight * s->lf;
+    k->shape = s->tyre_shape;
     k->q2_phi = 2.0 * s->q_phi;
     k->q2_lat = 2.0 * s->q_lat;
     k->r2 = 2.0 * s->r;

@@ -22,6 +22,7 @@ typedef struct {
     double primal_tol;                 /* DAQP's primal tolerance */
     double m, iz, ccf, ccr, lf, lr;    /* prediction model (controller.params.VehicleParams) */
     double front_force_x_sign, fx_long; /* sign of Fyf delta in xdot; 2 (Clf sf + Clr sr) [N] */
+    double mu, tyre_shape;             /* saturating tyres (inf: linear), their shape factor */
 } mpc_settings;
 
 /* what may change between steps (an FMU's tunable parameters): weights and bounds; a corridor
