@@ -57,6 +57,10 @@ def test_keys_are_canonical():
     assert context_key({"flag": True}) != context_key({"flag": 1})
     expected = hashlib.sha256(b'{"a":[1,2.5],"b":"s"}').hexdigest()
     assert context_key({"b": "s", "a": (1, 2.5)}) == expected
+    # a setting that is off (linear tyres: mu = inf) is keyed, and not as a finite value
+    linear = context_key({"vehicle": {"mu": float("inf")}})
+    assert linear == hashlib.sha256(b'{"vehicle":{"mu":"inf"}}').hexdigest()
+    assert linear != context_key({"vehicle": {"mu": 1e308}})
 
 
 def test_put_replaces_and_rejects_bad_values(tmp_path):

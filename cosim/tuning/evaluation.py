@@ -220,8 +220,10 @@ def canonical_json(obj: Any) -> str:
     """Deterministic JSON text of ``obj`` used for store keys.
 
     Keys are sorted, separators fixed, and floats with an integral value are written as
-    integers, so ``{"speed_kmh": 36}`` and ``{"speed_kmh": 36.0}`` give the same key.
-    Non-finite numbers are rejected (they would not compare equal to themselves).
+    integers, so ``{"speed_kmh": 36}`` and ``{"speed_kmh": 36.0}`` give the same key. An
+    infinite value (a setting that is off, such as the linear tyres' ``mu = inf``) is
+    written as the string ``"inf"`` (``"-inf"``); NaN is rejected (it would not compare
+    equal to itself).
     """
     return json.dumps(
         _integral_floats_to_int(to_jsonable(obj)),
@@ -235,6 +237,8 @@ def canonical_json(obj: Any) -> str:
 def _integral_floats_to_int(obj: Any) -> Any:
     if isinstance(obj, bool):
         return obj
+    if isinstance(obj, float) and math.isinf(obj):
+        return "inf" if obj > 0 else "-inf"
     if isinstance(obj, float) and math.isfinite(obj) and obj.is_integer():
         return int(obj)
     if isinstance(obj, dict):
