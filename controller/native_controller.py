@@ -18,6 +18,7 @@ import numpy as np
 
 from controller import sample_record as sr
 from controller.config import MPCConfig
+from controller.grip_speed import grip_limited
 from controller.horizon_schedule import HorizonSchedule, Switch
 from controller.native_kernel import PathData, load_library, unavailable_reason
 from controller.native_step import MPCSettings, declare, mpc_settings, views
@@ -112,7 +113,10 @@ def controller_settings(
     measured_wheel: bool,
 ) -> tuple[CtrlSettings, list[np.ndarray]]:
     """The C settings and the arrays they point to (keep them alive until ``ctrl_create``
-    has copied them)."""
+    has copied them). The target speed is ``speed`` capped by the grip of the model's tyres
+    (:func:`controller.grip_speed.grip_limited`), as the Python reference drives it."""
+    limits = speed_controller.accel_limits if speed_controller is not None else None
+    speed = grip_limited(speed, path, config.vehicle, limits)
     arrays = [path._s, path._table, path._dir, path._seg, speed._s, speed._v]
     c = CtrlSettings(mpc=mpc_settings(config))
     c.path = PathData(*(a.ctypes.data_as(_DP) for a in arrays[:4]), path.length, path._turn,
@@ -169,6 +173,7 @@ class NativeController:
 
     Attributes:
         switches: every horizon switch, in order.
+        speed: the target speed it drives (``speed`` capped by the model's grip).
     """
 
     def __init__(
@@ -187,8 +192,10 @@ class NativeController:
         if lib is None:
             raise RuntimeError(f"the C controller cannot be used: {unavailable_reason()}")
         declare_ctrl(lib)
+        limits = speed_controller.accel_limits if speed_controller is not None else None
+        self.speed = grip_limited(speed, path, config.vehicle, limits)
         settings, _arrays = controller_settings(
-            config, path, speed, speed_controller, schedule, s_start=float(s_start),
+            config, path, self.speed, speed_controller, schedule, s_start=float(s_start),
             supervision=supervision, measured_wheel=measured_wheel,
         )  # fmt: skip
         error = c_int()

@@ -18,6 +18,7 @@ import numpy as np
 
 from controller import sample_record as sr
 from controller.config import MPCConfig
+from controller.grip_speed import grip_limited
 from controller.horizon_schedule import HorizonSchedule, ScheduledMPC, Switch
 from controller.mpc import LTVMPC
 from controller.mpc_result import MPCStep
@@ -35,7 +36,8 @@ class PythonSampleController:
 
     Args:
         config: MPC settings (each band's (Np, Nc) replace its own with a schedule).
-        path, speed: reference path and target speed along it [m/s].
+        path, speed: reference path and target speed along it [m/s] (capped by the
+            model's grip where its tyres saturate: :mod:`controller.grip_speed`).
         speed_controller: the speed loop, or ``None`` (longitudinal command 0).
         schedule: horizons by speed, or ``None``.
         s_start: progress at the start [m], the hint of the first projection.
@@ -55,7 +57,9 @@ class PythonSampleController:
         supervision: sr.Supervision = sr.NO_STOPS,
         measured_wheel: bool = False,
     ) -> None:
-        self.config, self.path, self.speed = config, path, speed
+        self.config, self.path = config, path
+        limits = speed_controller.accel_limits if speed_controller is not None else None
+        self.speed = speed = grip_limited(speed, path, config.vehicle, limits)
         self.mpc = LTVMPC(config) if schedule is None else ScheduledMPC(config, schedule)
         self.schedule, self.supervision = schedule, supervision
         self._command = speed_controller.command if speed_controller is not None else None

@@ -10,7 +10,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from controller import MPCConfig, make_maneuver, native_kernel
+from controller import MPCConfig, VehicleParams, make_maneuver, native_kernel
 from controller import sample_record as sr
 from controller.horizon_schedule import HorizonBand, HorizonSchedule
 from controller.native_controller import NativeController, SpeedPIData, SpeedProfileData, Tuning
@@ -108,25 +108,30 @@ def test_c_controller_with_schedule_lag_delay_and_speed_profile():
 
 
 @pytest.mark.parametrize(
-    "case", ["dlc 54", "dlc 54 paper bound", "zoh paper outputs", "circuit file", "delay 3"]
-)
+    "case", ["dlc 54", "dlc 54 paper bound", "zoh paper outputs", "circuit file", "delay 3",
+             "circuit, saturating tyres"]
+)  # fmt: skip
 def test_c_controller_closed_loops_equal_the_python_reference(case):
     """54 km/h, the steering saturated at the paper's bound, ZOH with the
     paper's outputs, a closed path file with its speed column (periodic profile), three
-    samples of delay compensated against a lagging plant."""
+    samples of delay compensated against a lagging plant, tyres that saturate at 0.2 g (the
+    file's speed capped by their grip)."""
     path, speed, kw = make_maneuver("dlc"), SpeedProfile.constant(15.0), {"vx0": 15.0}
     cfg = MPCConfig()
     if case == "dlc 54 paper bound":
         cfg = MPCConfig.paper_bounds()
     elif case == "zoh paper outputs":
         cfg = MPCConfig(discretization="zoh", output_mode="paper")
-    elif case == "circuit file":
+    elif case.startswith("circuit"):
         from controller.reference import load_path_file
         from cosim.closedloop.path_files import EXAMPLES_DIR
 
         smoothed = load_path_file(str(EXAMPLES_DIR / "circuit.csv"), 0.0, 2.7, cfg.delta_max)
         path, speed = smoothed.path, smoothed.speed_profile()
         kw = {"vx0": float(speed(0.0)), "steps": 700}
+        if case.endswith("tyres"):
+            cfg = MPCConfig(vehicle=VehicleParams(mu=0.2, tyre_shape=1.6), actuator_tau=0.1)
+            kw.update(tau=0.1)
     elif case == "delay 3":
         cfg, kw = MPCConfig(actuator_tau=0.2, delay_steps=3), {"vx0": 15.0, "tau": 0.2,
                                                               "delay": 3}  # fmt: skip
@@ -136,6 +141,10 @@ def test_c_controller_closed_loops_equal_the_python_reference(case):
     if case == "circuit file":
         assert speed.period == path.length and np.ptp(a[:, sr.V_TARGET][:-1]) > 2.0
         assert a[-1, sr.S] > path.length  # more than a lap: the periodic profile was used
+    if case.endswith("tyres"):  # the grip of 0.2 g capped the file's speed
+        stepped = a[:, sr.STOP] == sr.STEPPED
+        file_speed = np.array([speed(s) for s in a[stepped, sr.S]])
+        assert np.min(a[stepped, sr.V_TARGET] - file_speed) < -2.0
 
 
 def test_the_speed_profile_and_the_pi_loop_in_c_equal_python():
@@ -306,7 +315,8 @@ def test_the_runner_with_the_c_controller_reproduces_the_numpy_loop(vehicle_fmu,
     ending = [(r.completed, r.reason, r.qp_failures, r.steps) for r in (a, b)]
     assert ending[0] == ending[1]
     switches = [r.horizon_switches or () for r in (a, b)]
-    assert len(switches[0]) == (3 if case == "scheduled path file" else 0)
+    # the schedule switches up and down (the grip caps the speed at the faster lane changes)
+    assert (len(switches[0]) >= 3) if case == "scheduled path file" else not switches[0]
     for wa, wb in zip(*switches, strict=True):
         assert (wa.time_s, wa.from_horizons, wa.to_horizons) == (
             wb.time_s, wb.from_horizons, wb.to_horizons,
