@@ -11,7 +11,7 @@ from conftest import PLANAR_FMU
 
 from cosim.cli import main
 from cosim.closedloop import build_scenario, run_closed_loop
-from cosim.closedloop.verdict import Verdict
+from cosim.closedloop.verdict import SPUN_SIDESLIP, Verdict
 from cosim.closedloop.watch import Watch
 from cosim.common.errors import ScenarioError
 
@@ -50,9 +50,52 @@ def test_a_speed_profile_outside_the_driven_speeds_is_refused():
 
 def test_leaving_the_yaw_corridor_fails_the_run():
     verdict = Verdict(max_lateral_error=2.0, max_yaw_error=0.5)
-    assert verdict.corridor(1.0, 1.9, 0.49) is None
-    assert verdict.corridor(1.0, 2.1, 0.0).startswith("diverged: |lateral error| 2.10 m > 2 m")
-    assert verdict.corridor(1.0, 0.0, -0.6).startswith("diverged: |yaw error| 34.4 deg > 28.6")
+    assert verdict.corridor(1.0, 1.9, 0.49, 0.0) is None
+    assert verdict.corridor(1.0, 2.1, 0.0, 0.0).startswith("diverged: |lateral error| 2.10 m > 2 m")
+    assert verdict.corridor(1.0, 0.0, -0.6, 0.0).startswith("diverged: |yaw error| 34.4 deg > 28.6")
+
+
+def test_the_verdict_says_whether_the_car_ran_wide_or_spun():
+    verdict = Verdict(max_lateral_error=2.0, max_yaw_error=0.5)
+    assert verdict.corridor(1.0, 2.1, 0.1, -0.05).endswith(
+        "at t = 1.00 s (ran wide: sideslip 2.9 deg)"
+    )
+    assert verdict.corridor(1.0, 0.3, 0.6, 0.45).endswith("(spun: sideslip 25.8 deg)")
+    assert verdict.corridor(1.0, 2.1, 0.0, SPUN_SIDESLIP).endswith("(ran wide: sideslip 11.5 deg)")
+
+
+@pytest.mark.parametrize(
+    ("settings", "how"),
+    [
+        ({"maneuver": "circle", "speed_kmh": 54.0}, "ran wide"),  # measured 3.1 deg
+        ({"maneuver": "lane_change", "speed_kmh": 100.0,
+          "controller": {"vehicle": {"mu": math.inf}}}, "spun"),  # measured 20.9 deg
+    ],
+)  # fmt: skip
+def test_a_car_that_runs_wide_and_one_that_spins_are_told_apart(settings, how):
+    """The 54 km/h circle from a straight: the steering cannot turn the car in before it
+    leaves the corridor. The 100 km/h lane change (1.8 g) with the linear-tyre model: the
+    car slides, then spins."""
+    s = run_closed_loop(build_scenario(**settings)).summary
+    assert not s.completed and s.reason.startswith("diverged")
+    sideslip = float(s.reason.split(f"({how}: sideslip ")[1].split(" deg)")[0])
+    assert (sideslip > math.degrees(SPUN_SIDESLIP)) == (how == "spun")
+
+
+def test_a_target_above_the_grip_is_capped_and_said_so():
+    """The default (calibrated) controller on the 100 km/h lane change: its tyres give
+    0.88 g, it slows to 0.9 of that at the lane change's sharpest bend, sqrt(0.9 mu g /
+    kappa), brakes for it beforehand and completes."""
+    scenario = build_scenario(maneuver="lane_change", speed_kmh=100.0)
+    mu = scenario.mpc_config().vehicle.mu
+    path = scenario.reference().path
+    kappa = np.abs(path.sample(np.arange(0.0, path.length, 0.1))[3]).max()
+    s = run_closed_loop(scenario).summary
+    assert s.completed and s.max_abs_lateral_error_m < 0.3
+    (note,) = [w for w in s.warnings if w.startswith("the target speed is capped by the grip")]
+    lowest = float(note.split("down to ")[1].split(" km/h")[0])
+    assert lowest == pytest.approx(3.6 * math.sqrt(0.9 * mu * 9.81 / kappa), abs=0.2)
+    assert "where the profile asks 100.0 km/h" in note
 
 
 def test_a_speed_far_from_its_target_for_5_s_fails_the_run():

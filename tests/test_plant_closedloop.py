@@ -30,12 +30,18 @@ def test_every_maneuver_completes_on_the_default_plant(maneuver, speed):
 @pytest.mark.slow
 @pytest.mark.parametrize("controller_model", ["paper", "auto"])
 def test_the_54_kmh_circle_leaves_its_corridor(controller_model):
-    """7.5 m/s2 on a 30 m radius, entered from a straight line: the steering saturates at its
-    10 deg bound and the car runs wide (it used to "complete" 2.8-3.4 m off the path)."""
+    """7.5 m/s2 on a 30 m radius, entered from a straight line: the car runs wide (it used
+    to "complete" 2.8-3.4 m off the path). The paper's controller saturates its steering at
+    its 10 deg bound; the calibrated one, whose tyres saturate in its prediction, stops
+    short of its 30 deg bound (measured 12.7 deg), where more steering gives no more force."""
     scenario = build_scenario(maneuver="circle", speed_kmh=54.0, controller_model=controller_model)
     s = run_closed_loop(scenario).summary
     assert not s.completed and s.reason.startswith("diverged: |lateral error|")
-    assert s.max_abs_steering_rad == pytest.approx(s.steering_bound_rad)
+    assert "(ran wide: " in s.reason
+    if controller_model == "paper":
+        assert s.max_abs_steering_rad == pytest.approx(s.steering_bound_rad)
+    else:
+        assert s.max_abs_steering_rad < 0.5 * s.steering_bound_rad
 
 
 @pytest.mark.slow

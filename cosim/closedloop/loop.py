@@ -23,8 +23,8 @@ import numpy as np
 from controller import sample_record as sr
 from controller.sample_controller import sample_controller
 from cosim.closedloop import timeseries as ts
-from cosim.closedloop.verdict import Verdict
-from cosim.closedloop.watch import Watch
+from cosim.closedloop.verdict import Verdict, lateral_exit
+from cosim.closedloop.watch import Watch, grip_cap_note
 from cosim.common.errors import FMUError, ScenarioError
 from cosim.plant import PlantTerminated
 from cosim.plant.speed_hold import speed_controller
@@ -130,6 +130,8 @@ class Loop:
             self.config, self.path, reference.speed, speed_loop, self.schedule,
             s_start=s_start, supervision=supervision, measured_wheel=self.wheel_index is not None,
         )  # fmt: skip
+        if self.ctrl.speed is not reference.speed:
+            self._warning(grip_cap_note(reference.speed, self.ctrl.speed, self.config.vehicle.mu))
         return y
 
     def _speed_loop(self) -> Any:
@@ -161,7 +163,7 @@ class Loop:
         row[ts.PLANT] = y
         row[ts.TRACKING] = rec[sr.TRACKING]
         if rec[sr.STOP]:
-            self._stopped(rec, float(y[_VX]), t)
+            self._stopped(rec, y, t)
             return True
         failed = self._judge(k, t, y, rec)
         if failed is not None:
@@ -173,7 +175,7 @@ class Loop:
     def _judge(self, k: int, t: float, y: np.ndarray, rec: list[float]) -> str | None:
         """The verdict on sample ``k``: the reason the run fails here, or ``None``."""
         verdict = self.verdict
-        failed = verdict.corridor(t, rec[sr.LATERAL_ERROR], rec[sr.YAW_ERROR])
+        failed = verdict.corridor(t, rec[sr.LATERAL_ERROR], rec[sr.YAW_ERROR], _sideslip(y))
         if failed is None and self.wheel is not None and k > 0:
             failed = verdict.steering(t, self.applied, self.wheel)
         if failed is None and self.plant.has_longitudinal:
@@ -193,8 +195,7 @@ class Loop:
         row[ts.QP] = rec[sr.QP]
         self.outcome.statuses.append(self.ctrl.status)
         self.in_flight.append(rec[sr.DELTA])
-        sideslip = math.atan2(float(y[_VY]), float(y[_VX]))
-        warning = self.watch.update(t, rec[sr.LATERAL_ERROR], rec[sr.DELTA], sideslip,
+        warning = self.watch.update(t, rec[sr.LATERAL_ERROR], rec[sr.DELTA], _sideslip(y),
                                     bool(rec[sr.SATURATED]))  # fmt: skip
         if warning is not None:
             self._warning(warning)
@@ -204,19 +205,16 @@ class Loop:
         if self.warn is not None:
             self.warn(warning)
 
-    def _stopped(self, rec: list[float], vx: float, t: float) -> None:
-        """How the run ended when the controller's supervision stopped it."""
-        stop, outcome = int(rec[sr.STOP]), self.outcome
+    def _stopped(self, rec: list[float], y: np.ndarray, t: float) -> None:
+        """How the run ended when the controller's supervision stopped it (``y``: the
+        plant's outputs)."""
+        stop, outcome, vx = int(rec[sr.STOP]), self.outcome, float(y[_VX])
         if stop == sr.OFF_PATH:
-            outcome.reason = (
-                f"diverged: |lateral error| {abs(rec[sr.LATERAL_ERROR]):.2f} m > "
-                f"{self.scenario.max_lateral_error:g} m at t = {t:.2f} s"
-            )
+            bound = self.scenario.max_lateral_error
+            outcome.reason = lateral_exit(t, rec[sr.LATERAL_ERROR], bound, _sideslip(y))
         elif stop == sr.END:  # of an open path, or one lap of a closed one
             outcome.completed = True
-            outcome.reason = (
-                "completed one lap" if self.closed else "reached the end of the path"
-            )
+            outcome.reason = "completed one lap" if self.closed else "reached the end of the path"
         elif stop == sr.FINAL and self.timed:
             outcome.completed, outcome.reason = True, "run duration reached"
         elif stop == sr.TOO_SLOW:
@@ -240,6 +238,11 @@ class Loop:
         y = self.reference.to_path_frame(plant.read())
         self._read_wheel()
         return y
+
+
+def _sideslip(y: np.ndarray) -> float:
+    """Body sideslip angle atan(vy / vx) (rad) of the plant's outputs ``y``."""
+    return math.atan2(float(y[_VY]), float(y[_VX]))
 
 
 def _outside(file: str, schedule: HorizonSchedule, speed_kmh: float, t: float) -> str:

@@ -6,7 +6,10 @@ fails, and ends there, when
 * the cross-track error leaves its corridor, ``|e_lat| > max_lateral_error`` (default 2 m:
   the car is out of its lane), or the yaw error leaves ``|psi - psi_ref| > max_yaw_error``
   (default 0.5 rad, 29 deg: the car points away from the path); both are scenario settings
-  (``[limits]``) and the reason starts with "diverged";
+  (``[limits]``) and the reason starts with "diverged". It ends with how the car left:
+  "(spun: ...)" when its body sideslip ``|atan(vy / vx)|`` is above :data:`SPUN_SIDESLIP`
+  (the car turned away from its direction of travel), else "(ran wide: ...)" (it went where
+  it pointed: the tyres gave too little, or the steering too little);
 * the speed stays far from its target: ``|vx - v_target| > max(2 m/s, 0.25 v_target)`` for
   5 s on end (only where the master controls the speed, i.e. the plant has a longitudinal
   input);
@@ -37,6 +40,15 @@ SPEED_ERROR_TIME = 5.0  # s
 STEERING_SHORT_FRACTION = 0.25  # of the applied command
 STEERING_MIN_COMMAND = math.radians(1.0)  # rad
 STEERING_SHORT_TIME = 2.0  # s
+SPUN_SIDESLIP = 0.2  # rad (11.5 deg): about twice what the default car shows at its limit
+
+
+def lateral_exit(t: float, lateral: float, bound: float, sideslip: float) -> str:
+    """The reason of a run whose cross-track error ``lateral`` (m) passed ``bound``."""
+    return (
+        f"diverged: |lateral error| {abs(lateral):.2f} m > {bound:g} m at t = {t:.2f} s "
+        f"{how_it_left(sideslip)}"
+    )
 
 
 def check_speed_setting(speed_kmh: float, what: str = "speed") -> None:
@@ -60,6 +72,13 @@ def check_delays(steering_delay_steps: int, delay_steps: int, steps: int, T: flo
             )
 
 
+def how_it_left(sideslip: float) -> str:
+    """``(spun: ...)`` or ``(ran wide: ...)`` for a car leaving its corridor with the body
+    sideslip ``sideslip`` (rad)."""
+    how = "spun" if abs(sideslip) > SPUN_SIDESLIP else "ran wide"
+    return f"({how}: sideslip {math.degrees(abs(sideslip)):.1f} deg)"
+
+
 class Verdict:
     """The running checks of one run; each returns the reason the run fails, or ``None``."""
 
@@ -68,16 +87,15 @@ class Verdict:
         self._speed_off_since: float | None = None
         self._steering_short_since: float | None = None
 
-    def corridor(self, t: float, lateral: float, yaw_error: float) -> str | None:
+    def corridor(self, t: float, lateral: float, yaw_error: float, sideslip: float) -> str | None:
+        """The errors (m, rad) against the corridor, ``sideslip`` (rad) telling how it was
+        left."""
         if abs(lateral) > self.max_lateral:
-            return (
-                f"diverged: |lateral error| {abs(lateral):.2f} m > {self.max_lateral:g} m "
-                f"at t = {t:.2f} s"
-            )
+            return lateral_exit(t, lateral, self.max_lateral, sideslip)
         if abs(yaw_error) > self.max_yaw:
             return (
                 f"diverged: |yaw error| {math.degrees(abs(yaw_error)):.1f} deg > "
-                f"{math.degrees(self.max_yaw):.1f} deg at t = {t:.2f} s"
+                f"{math.degrees(self.max_yaw):.1f} deg at t = {t:.2f} s {how_it_left(sideslip)}"
             )
         return None
 

@@ -1,6 +1,7 @@
 """Signs that the controller is losing the car, noticed while it still holds it.
 
-Three signs, each reported once per run with its likely cause and the remedy:
+Three signs, each reported once per run with its likely cause and the remedy (and, at the
+start, a note when the controller caps the target speed by the grip of its tyres):
 
 * **growing oscillation**, of the cross-track error (half-waves of 0.15-4 s, each of the last
   four peaks at least 15 % above the one before, the last above 5 cm) or of the steering
@@ -26,6 +27,10 @@ from __future__ import annotations
 
 import math
 
+from controller.grip_speed import GRIP_FRACTION, deepest_cut
+from controller.speed_profile import SpeedProfile
+from controller.tyres import G
+
 SIDESLIP_MAX = 0.1  # rad
 SATURATION_TIME = 1.5  # s
 STEERING_AVERAGE_TIME = 0.5  # s, the low-pass the steering swings about
@@ -43,6 +48,18 @@ SATURATION_REMEDY = (
     "the path needs more steering than the bound allows at this speed: lower the speed (a "
     "speed profile, cosim speed-profile) or raise --steering-bound"
 )
+
+
+def grip_cap_note(original: SpeedProfile, capped: SpeedProfile, mu: float) -> str:
+    """The console line of a run whose target speed the controller capped by its tyres'
+    grip (controller/grip_speed.py): how far, and where most."""
+    s, asked, driven = deepest_cut(original, capped)
+    return (
+        f"the target speed is capped by the grip of the controller's tyres "
+        f"({GRIP_FRACTION:g} mu g = {GRIP_FRACTION * mu * G:.2f} m/s2 lateral, braking before "
+        f"the corners): down to {3.6 * driven:.1f} km/h at s = {s:.0f} m, where the profile "
+        f"asks {3.6 * asked:.1f} km/h"
+    )
 
 
 class GrowingSwing:
