@@ -21,7 +21,7 @@ from cosim.identify.defaults import (
     shipped_model_for,
     shipped_models,
 )
-from cosim.identify.model_records import PlantInfo, SpeedFit, Validation
+from cosim.identify.model_records import LimitRecord, PlantInfo, SpeedFit, Validation
 from cosim.plant.mapping import DEFAULT_MAPPING
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -169,4 +169,69 @@ def test_a_steering_range_is_kept_and_sets_the_controller_bound(tmp_path):
     assert "delta_max" not in _model().controller_settings()  # none: the controller's own
     path.write_text(path.read_text().replace("delta_max = 0.5235987755982988", "delta_max = 2.0"))
     with pytest.raises(ScenarioError, match=r"delta_max must be in \(0, pi/2\) rad, got 2.0"):
+        load_controller_model(path)
+
+
+def _limited() -> IdentifiedModel:
+    base = _model()
+    return _model(
+        vehicle=replace(base.vehicle, mu=0.875, tyre_shape=1.85),
+        limit=LimitRecord("ramp steer", 72.0, 8.59, 0.009),
+    )
+
+
+def test_the_tyres_limit_round_trips_and_sets_the_controller(tmp_path):
+    model = _limited()
+    again = load_controller_model(model.write(tmp_path / "m.toml"))
+    assert again == model and again.limit.peak_lateral_accel_mps2 == 8.59
+    vehicle = MPCConfig.from_dict(again.controller_settings()).vehicle
+    assert (vehicle.mu, vehicle.tyre_shape) == (0.875, 1.85)
+    linear = _model()  # no limit identified: linear tyres, written as mu = inf
+    assert "mu = inf" in linear.to_toml()
+    assert math.isinf(load_controller_model(linear.write(tmp_path / "l.toml")).vehicle.mu)
+
+
+def test_a_file_without_the_tyres_limit_is_read_as_linear_tyres(tmp_path):
+    """Model files written before the limit was identified (no mu, tyre_shape, [limit])."""
+    path = _model().write(tmp_path / "m.toml")
+    text = path.read_text().replace("mu = inf\n", "").replace("tyre_shape = 1.3\n", "")
+    path.write_text(text)
+    assert "mu" not in text.split("[plant]")[0]
+    model = load_controller_model(path)
+    assert math.isinf(model.vehicle.mu) and model.limit is None
+    assert math.isinf(MPCConfig.from_dict(model.controller_settings()).vehicle.mu)
+
+
+@pytest.mark.parametrize(
+    "edit, message",
+    [
+        (("mu = 0.875", "mu = -0.5"), r"VehicleParams.mu must be a number > 0 \(inf allowed\)"),
+        (("mu = 0.875", "mus = 0.875"), r"unknown key 'mus'; did you mean 'mu'\?"),
+        (("tyre_shape = 1.85", "tyre_shape = 2.5"), r"tyre_shape must be a number in \(1, 2\)"),
+        (("peak_lateral_accel_mps2 = 8.59", "peak_lateral_accel_mps2 = \"8\""),
+         r"\[limit\] peak_lateral_accel_mps2 must be a finite number"),
+        (("residual_rms = 0.009\n", ""), r"\[limit\] lacks residual_rms"),
+    ],
+)  # fmt: skip
+def test_bad_limit_values_are_refused_with_one_line(tmp_path, edit, message):
+    path = _limited().write(tmp_path / "m.toml")
+    text = path.read_text()
+    assert edit[0] in text
+    path.write_text(text.replace(edit[0], edit[1], 1))
+    with pytest.raises(ScenarioError, match=message) as info:
+        load_controller_model(path)
+    assert "\n" not in str(info.value)
+
+
+def test_a_discretisation_is_kept_and_sets_the_controller(tmp_path):
+    model = _limited()
+    model = replace(model, discretization="zoh")
+    again = load_controller_model(model.write(tmp_path / "m.toml"))
+    assert (
+        again == model and MPCConfig.from_dict(again.controller_settings()).discretization == "zoh"
+    )
+    assert "discretization" not in _model().controller_settings()  # none: the controller's own
+    path = tmp_path / "m.toml"
+    path.write_text(path.read_text().replace('discretization = "zoh"', 'discretization = "rk4"'))
+    with pytest.raises(ScenarioError, match=r"discretization must be one of euler, zoh, got 'rk4'"):
         load_controller_model(path)

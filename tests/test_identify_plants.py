@@ -10,6 +10,7 @@ the default FMU's steering lag (its ``tau_steer``); a third-party pythonfmu bicy
 from __future__ import annotations
 
 import argparse
+import math
 import subprocess
 import sys
 from pathlib import Path
@@ -43,6 +44,9 @@ def test_the_c_bicycle_is_identified_exactly(c_fmu, name, delay):
     assert model.sources["Iz"] == "fitted"  # the FMU's J_yaw is not named in the mapping
     assert max(model.validation.nrmse.values()) < 1e-3
     assert model.speed_min_kmh == 36 and model.speed_max_kmh == 90
+    # linear tyres: the limit test finds no peak below 1.5 g, the model keeps them linear
+    assert math.isinf(model.vehicle.mu) and model.limit.peak_lateral_accel_mps2 > 14.0
+    assert model.sources["mu"].endswith("; linear tyres")
 
 
 def _bicycle_mapping(tmp_path: Path, drop: str = "", replace: tuple[str, str] = ("", "")) -> Path:
@@ -104,13 +108,17 @@ def test_the_command_prints_the_fit_and_writes_the_model(c_fmu, tmp_path, capsys
     out = tmp_path / "model.toml"
     argv = ["--plant", str(c_fmu("bicycle_delay3")), "--mapping", str(BICYCLE_MAPPING),
             "--out", str(out), "--speeds", "36", "72", "--validation-speed", "54"]  # fmt: skip
-    assert _command(argv) == 0
+    assert _command([*argv, "--no-limit"]) == 0
     printed = capsys.readouterr()
     assert "test 1/5: steering step at 36 km/h" in printed.err
+    assert "limit test" not in printed.err and load_controller_model(out).limit is None
     assert "validation (random steps at 54 km/h, not used for fitting)" in printed.out
     assert load_controller_model(out).delay_steps == 2
     with pytest.raises(OutputError, match="the file exists; --overwrite to replace it"):
         _command(argv)
+    assert _command([*argv, "--overwrite", "--limit-speed", "54"]) == 0
+    assert "limit test: ramp steer at 54 km/h" in capsys.readouterr().err
+    assert load_controller_model(out).limit.speed_kmh == 54.0
     with pytest.raises(CosimError, match="--vehicle expects NAME=NUMBER"):
         _command([*argv, "--overwrite", "--vehicle", "m1500"])
     with pytest.raises(OutputError, match="is a folder"):
@@ -164,6 +172,13 @@ def test_a_third_party_bicycle_with_a_lag(third_party_bicycle):
     assert model.actuator_tau == pytest.approx(0.2, rel=0.1)
     assert model.delay_steps == 0
     assert model.sources["lf"] == "FMU parameter 'CgToFrontAxle' (mapping)"
+    # the limit: axle peaks mu Fz with mu 0.55 (measured 0.548, shape 1.37 for its 1.3: its
+    # slip angles are atan2's, the model's their small-angle form); neutral at its limit,
+    # it spins once past it
+    assert model.vehicle.mu == pytest.approx(0.55, rel=0.05)
+    assert model.vehicle.tyre_shape == pytest.approx(1.3, rel=0.1)
+    assert model.limit.peak_lateral_accel_mps2 == pytest.approx(0.55 * g, rel=0.05)
+    assert not model.limit.recovered
 
 
 @pytest.mark.slow

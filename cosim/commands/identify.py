@@ -22,9 +22,10 @@ NAME = "identify"
 
 EPILOG = (
     "Runs open-loop steering tests on the plant (a step and a multisine at each --speeds, "
-    "random steps at --validation-speed), fits the controller's bicycle model with linear "
-    "tyres, steering lag and pure delay, prints the fit and writes a model file for "
-    "--controller-model."
+    "random steps at --validation-speed, a ramp steer to the limit at --limit-speed), fits "
+    "the controller's bicycle model (cornering stiffnesses, steering lag, pure delay, and "
+    "the friction and shape of its saturating tyres), prints the fit and writes a model "
+    "file for --controller-model."
 )
 
 
@@ -74,6 +75,11 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
                    "controller's bound on |delta| (default: the controller's, 10 deg)")  # fmt: skip
     p.add_argument("--fit-inertia", action="store_true",
                    help="fit Iz even where the FMU declares it")  # fmt: skip
+    limit = p.add_mutually_exclusive_group()
+    limit.add_argument("--limit-speed", type=float, default=72.0, metavar="KMH",
+                       help="speed of the ramp steer to the handling limit, km/h")  # fmt: skip
+    limit.add_argument("--no-limit", action="store_true",
+                       help="no limit test: the model keeps linear tyres (mu = inf)")  # fmt: skip
     p.set_defaults(handler=run)
     return p
 
@@ -99,6 +105,7 @@ def run(args: argparse.Namespace) -> int:
         steering_bound_rad=None
         if args.steering_bound is None
         else math.radians(args.steering_bound),
+        limit_speed_kmh=None if args.no_limit else args.limit_speed,
         progress=lambda line: print(line, file=sys.stderr, flush=True),
     )
     print(format_report(model))

@@ -14,6 +14,7 @@ import math
 from collections.abc import Callable
 from collections.abc import Mapping as MappingType
 from dataclasses import dataclass
+from typing import Protocol
 
 import numpy as np
 
@@ -22,7 +23,7 @@ from cosim.identify.signals import SETTLE_S
 from cosim.plant import OUTPUTS, MappedPlant
 from cosim.plant.speed_hold import speed_controller
 
-__all__ = ["ExperimentRunner", "Recording"]
+__all__ = ["ExperimentRunner", "Recording", "SteeringPolicy"]
 
 SPEED_TOLERANCE = 0.05  # relative speed error allowed when the steering starts
 _VX, _VY, _R, _AY = (OUTPUTS.index(n) for n in ("vx", "vy", "r", "ay"))
@@ -71,6 +72,26 @@ class Recording:
         return self.outputs[:, OUTPUTS.index(name)]
 
 
+class SteeringPolicy(Protocol):
+    """A steering sequence decided while it runs: the command of sample ``k`` (rad) from the
+    outputs at that sample (canonical order), ``None`` to end; at most ``max_samples``."""
+
+    max_samples: int
+
+    def __call__(self, k: int, outputs: np.ndarray) -> float | None: ...
+
+
+class _Fixed:
+    """A steering sequence given in advance, as a :class:`SteeringPolicy`."""
+
+    def __init__(self, steering: np.ndarray) -> None:
+        self.steering = np.asarray(steering, dtype=float)
+        self.max_samples = len(self.steering)
+
+    def __call__(self, k: int, outputs: np.ndarray) -> float | None:
+        return float(self.steering[k])
+
+
 class ExperimentRunner:
     """Runs steering sequences on one open plant at given speeds (m/s); ``on_test`` gets
     every recording made."""
@@ -94,21 +115,37 @@ class ExperimentRunner:
         self.measured = frozenset(n for n in OUTPUTS if n not in plant.reconstructed)
         self.name = plant.plant.file.path.name
 
-    def run(self, name: str, purpose: str, speed_mps: float, steering: np.ndarray) -> Recording:
-        """Drive ``steering`` (rad, one value per sample) at ``speed_mps``; checks as above."""
+    def run(
+        self,
+        name: str,
+        purpose: str,
+        speed_mps: float,
+        steering: np.ndarray | SteeringPolicy,
+        *,
+        settled: bool = True,
+    ) -> Recording:
+        """Drive ``steering`` (rad, one value per sample, or a policy deciding each sample)
+        at ``speed_mps``; checks as above (``settled=False``: not whether the yaw rate decays
+        at the end, for a test that may leave the car spinning on purpose)."""
         plant, T = self.plant, self.T
-        n = len(steering)
-        outputs = np.empty((n + 1, len(OUTPUTS)))
-        wheel = np.empty(n + 1) if self.wheel_index is not None else None
+        policy = steering if callable(steering) else _Fixed(steering)
+        n_max = policy.max_samples
+        outputs = np.empty((n_max + 1, len(OUTPUTS)))
+        wheel = np.empty(n_max + 1) if self.wheel_index is not None else None
         hold = speed_controller(plant, self.parameters, T) if plant.has_longitudinal else None
         settle = int(round(SETTLE_S / T))
         outputs[0] = plant.start(speed_mps, self.parameters)  # bad start values: their error
+        applied: list[float] = []
         try:
             self._read_wheel(wheel, 0)
-            for k in range(n):
+            for k in range(n_max):
                 self._check_sample(outputs[k], speed_mps, k * T, settled=k >= settle)
-                command = hold.command(outputs[k, _VX], speed_mps) if hold else None
-                plant.apply(float(steering[k]), command)
+                command = policy(k, outputs[k])
+                if command is None:
+                    break
+                applied.append(command)
+                longitudinal = hold.command(outputs[k, _VX], speed_mps) if hold else None
+                plant.apply(command, longitudinal)
                 plant.step(T)
                 outputs[k + 1] = plant.read()
                 self._read_wheel(wheel, k + 1)
@@ -116,12 +153,14 @@ class ExperimentRunner:
             raise IdentificationError(
                 f"{self.name} fails open loop in the {name} test at {3.6 * speed_mps:g} km/h: {exc}"
             ) from None
+        n = len(applied)
         self._check_sample(outputs[n], speed_mps, n * T, settled=True)
         recording = Recording(
-            name, purpose, speed_mps, T, np.asarray(steering, float), outputs, wheel,
-            self.measured, self.name,
+            name, purpose, speed_mps, T, np.array(applied), outputs[: n + 1],
+            None if wheel is None else wheel[: n + 1], self.measured, self.name,
         )  # fmt: skip
-        self._check_settled(recording)
+        if settled:
+            self._check_settled(recording)
         if self.on_test is not None:
             self.on_test(recording)
         return recording

@@ -5,11 +5,14 @@ plant's steering gain) and a multisine scaled by that gain to the target lateral
 acceleration (inside the linear range of the tyres). The fit (:mod:`cosim.identify.fit`)
 runs over all of them at once; each speed is also fitted alone (delay fixed), which shows
 whether the parameters depend on speed. A validation test, random steering steps at a speed
-between the fitting speeds, is not used for fitting: its error is the model's.
+between the fitting speeds, is not used for fitting: its error is the model's. Last, a ramp
+steer to the handling limit (:mod:`cosim.identify.limit`) gives the friction coefficient and
+the shape of the model's saturating tyres.
 """
 
 from __future__ import annotations
 
+import math
 import os
 import time
 from collections.abc import Callable, Sequence
@@ -23,8 +26,9 @@ from cosim.common.errors import IdentificationError
 from cosim.common.validators import check_int, check_real
 from cosim.identify.experiments import ExperimentRunner, Recording
 from cosim.identify.fit import channel_errors, fit, fit_delays
+from cosim.identify.limit import LimitFit, RampToLimit, fit_limit
 from cosim.identify.model_file import IdentifiedModel
-from cosim.identify.model_records import PlantInfo, SpeedFit, Validation
+from cosim.identify.model_records import LimitRecord, PlantInfo, SpeedFit, Validation
 from cosim.identify.onset import max_delay_from_onset
 from cosim.identify.response import ModelParams
 from cosim.identify.signals import multisine, random_steps, step_and_release
@@ -35,6 +39,8 @@ __all__ = ["DEFAULT_SPEEDS_KMH", "identify_plant"]
 
 DEFAULT_SPEEDS_KMH = (36.0, 72.0, 120.0)
 DEFAULT_VALIDATION_KMH = 90.0
+DEFAULT_LIMIT_KMH = 72.0  # the ramp steer to the limit: a constant-speed ramp's usual 20 m/s
+STEER_MAX = 0.5  # rad: the ramp's end where the vehicle's steering bound is not given
 PILOT_ACCEL = 1.0  # m/s2 a neutral-steer car would reach in the pilot step
 TARGET_ACCEL = 2.0  # m/s2 the multisine is scaled to: about 0.2 g, the tyres' linear range
 NO_LAG_FRACTION = 0.05  # a lag below this fraction of T moves a sample by < 5 %: written as 0
@@ -55,6 +61,7 @@ def identify_plant(
     max_delay: int = 4,
     fit_inertia: bool | None = None,
     steering_bound_rad: float | None = None,
+    limit_speed_kmh: float | None = DEFAULT_LIMIT_KMH,
     progress: Progress | None = None,
     on_test: Callable[[Recording], None] | None = None,
 ) -> IdentifiedModel:
@@ -67,7 +74,8 @@ def identify_plant(
     tests aim at (inside the tyres' linear range); ``max_delay``: largest delay tried (samples);
     ``fit_inertia``: fit Iz even when declared (None: only when not); ``steering_bound_rad``:
     the vehicle's steering range, recorded as the controller's bound (None: the controller's
-    default, 10 deg; the FMU cannot tell it); ``progress`` gets a
+    default, 10 deg; the FMU cannot tell it); ``limit_speed_kmh``: speed of the ramp steer to
+    the limit (None: no limit test, linear tyres); ``progress`` gets a
     line per stage, ``on_test`` each test's :class:`Recording` as it is made. Raises
     :class:`cosim.common.errors.IdentificationError` with one line when the plant cannot be driven.
     """
@@ -77,6 +85,11 @@ def identify_plant(
     max_delay = check_int("max_delay", max_delay, minimum=0, error=IdentificationError)
     accel = check_real("lateral acceleration (m/s2)", lateral_accel_mps2, positive=True,
                        error=IdentificationError)  # fmt: skip
+    if steering_bound_rad is not None:
+        check_real("steering bound (rad)", steering_bound_rad, positive=True,
+                   error=IdentificationError)  # fmt: skip
+    if limit_speed_kmh is not None:
+        check_real("limit speed (km/h)", limit_speed_kmh, positive=True, error=IdentificationError)
     parameters = dict(parameters or {})
     started = time.perf_counter()
     plant = open_plant(fmu, mapping, interface=interface)
@@ -84,15 +97,20 @@ def identify_plant(
         data = resolve_vehicle_data(plant, parameters, vehicle)
         runner = ExperimentRunner(plant, parameters, T, on_test)
         fits, validation = _experiments(runner, data, speeds, validation_speed_kmh, accel, say)
+        ramp = None
+        if limit_speed_kmh is not None:
+            say(f"limit test: ramp steer at {limit_speed_kmh:g} km/h")
+            policy = RampToLimit(T, steering_bound_rad or STEER_MAX)
+            speed = limit_speed_kmh / 3.6
+            ramp = (runner.run("ramp steer", "limit", speed, policy, settled=False), policy)
         info = PlantInfo.of(fmu, mapping, plant.plant.interface, parameters)
     finally:
         plant.close()
     fit_iz = "Iz" not in data.values if fit_inertia is None else bool(fit_inertia)
     model = _fit(data, fits, validation, max_delay, fit_iz, say)
+    if ramp is not None:
+        model = _with_limit(model, fit_limit(*ramp, _model_params(model)))
     say(f"identified in {time.perf_counter() - started:.1f} s")
-    if steering_bound_rad is not None:
-        check_real("steering bound (rad)", steering_bound_rad, positive=True,
-                   error=IdentificationError)  # fmt: skip
     return replace(model, plant=info, delta_max=steering_bound_rad)
 
 
@@ -194,3 +212,28 @@ def _fit(
         per_speed=tuple(per_speed),
         validation=checked,
     )
+
+
+def _model_params(model: IdentifiedModel) -> ModelParams:
+    v = model.vehicle
+    return ModelParams(v.m, v.Iz, v.Ccf, v.Ccr, v.lf, v.lr, model.actuator_tau, model.delay_steps)
+
+
+def _with_limit(model: IdentifiedModel, found: LimitFit) -> IdentifiedModel:
+    """``model`` with the friction coefficient and shape factor of the ramp steer."""
+    where = f"ramp steer to the limit at {found.speed_kmh:g} km/h"
+    peak = f"peak ay {found.peak_lateral_accel_mps2:.3g} m/s2"
+    sources, std = dict(model.sources), dict(model.std)
+    if math.isinf(found.mu):
+        sources["mu"] = f"{where}: no peak up to {peak}; linear tyres"
+    else:
+        sources["mu"] = sources["tyre_shape"] = f"fitted: {where} ({peak})"
+        std.update(found.std)
+    record = LimitRecord("ramp steer", found.speed_kmh, found.peak_lateral_accel_mps2,
+                         found.residual_rms, found.recovered)  # fmt: skip
+    vehicle = replace(model.vehicle, mu=found.mu, tyre_shape=found.tyre_shape)
+    # the saturating model predicts the tyres' force where the linear one over-predicts it,
+    # which hid Euler's drift of the predicted path out of a turn: exact ZOH with them
+    exact = None if math.isinf(found.mu) else "zoh"
+    return replace(model, vehicle=vehicle, sources=sources, std=std, limit=record,
+                   discretization=exact)  # fmt: skip

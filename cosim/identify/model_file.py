@@ -2,10 +2,11 @@
 
 A TOML file whose ``[controller]`` table holds the :class:`controller.MPCConfig` settings the
 model sets (``actuator_tau``, ``delay_steps`` and the ``[controller.vehicle]`` table of
-:class:`controller.VehicleParams`), followed by the record of where they came from: the
-plant (file, SHA-256, mapping, interface, parameters set), the range the model is valid in
-(speeds, lateral acceleration, the sample time the delay is counted in), the fit (sources,
-standard errors, residuals, per-speed fits) and the validation test. Every table is read
+:class:`controller.VehicleParams`, with the tyres' ``mu`` and ``tyre_shape``), followed by the
+record of where they came from: the plant (file, SHA-256, mapping, interface, parameters
+set), the range the model is valid in (speeds, lateral acceleration, the sample time the
+delay is counted in), the fit (sources, standard errors, residuals, per-speed fits), the
+validation test and the limit test. Every table is read
 strictly: an unknown key is refused by name with the closest valid one.
 """
 
@@ -24,6 +25,7 @@ from cosim.common.toml_file import read_toml_file
 from cosim.identify.model_records import (
     FORMAT,
     MODEL_VEHICLE_KEYS,
+    LimitRecord,
     PlantInfo,
     SpeedFit,
     Validation,
@@ -54,6 +56,8 @@ class IdentifiedModel:
     plant: PlantInfo | None = None
     tool: str = field(default_factory=lambda: _tool_version())
     delta_max: float | None = None  # rad, the vehicle's steering bound; None: the controller's
+    limit: LimitRecord | None = None  # the ramp steer the tyres' limit was fitted to
+    discretization: str | None = None  # how the controller predicts with it; None: its own
 
     def controller_settings(self, T: float | None = None) -> dict[str, Any]:
         """The ``[controller]`` settings of this model for a controller of sample time ``T``
@@ -72,6 +76,8 @@ class IdentifiedModel:
         settings = {"vehicle": vehicle, "actuator_tau": self.actuator_tau, "delay_steps": delay}
         if self.delta_max is not None:
             settings["delta_max"] = self.delta_max
+        if self.discretization is not None:
+            settings["discretization"] = self.discretization
         return settings
 
     def to_dict(self) -> dict[str, Any]:
@@ -92,6 +98,8 @@ class IdentifiedModel:
             "per_speed": [dict(vars(s)) for s in self.per_speed],
         }  # fmt: skip
         data["validation"] = dict(vars(self.validation))
+        if self.limit is not None:
+            data["limit"] = dict(vars(self.limit))
         return data
 
     def to_toml(self, header: str = "") -> str:
@@ -112,10 +120,12 @@ class IdentifiedModel:
 
 
 def same_settings(a: IdentifiedModel, b: IdentifiedModel, rel_tol: float = 1e-6) -> bool:
-    """Whether two models set the same controller (delay equal, numbers within ``rel_tol``)."""
+    """Whether two models set the same controller (delay and discretisation equal, numbers
+    within ``rel_tol``)."""
     sa, sb = a.controller_settings(), b.controller_settings()
     return (
         sa["delay_steps"] == sb["delay_steps"]
+        and sa.get("discretization") == sb.get("discretization")
         and math.isclose(sa["actuator_tau"], sb["actuator_tau"], rel_tol=rel_tol)
         and all(
             math.isclose(v, sb["vehicle"][k], rel_tol=rel_tol) for k, v in sa["vehicle"].items()

@@ -14,7 +14,8 @@ from cosim.common.file_hash import sha256_of_file
 from cosim.plant.mapping import DEFAULT_MAPPING
 
 FORMAT = "mpc-cosim controller model 1"
-MODEL_VEHICLE_KEYS = ("m", "Iz", "Ccf", "Ccr", "lf", "lr")
+MODEL_VEHICLE_KEYS = ("m", "Iz", "Ccf", "Ccr", "lf", "lr", "mu", "tyre_shape")
+OPTIONAL_VEHICLE_KEYS = ("mu", "tyre_shape")  # a file without them: linear tyres
 BUILT_IN = "built-in"
 
 
@@ -87,6 +88,19 @@ class Validation:
             {k: v[1] for k, v in errors.items()},
             {k: v[0] for k, v in paper_errors.items()},
         )
+
+
+@dataclass(frozen=True)
+class LimitRecord:
+    """The test the limit was identified by: its name, speed, the peak lateral acceleration it
+    reached (m/s2), the RMS error of the fitted axle curves (fraction of the axle load) and
+    whether the car came back to straight running after it (else it spun at its limit)."""
+
+    test: str
+    speed_kmh: float
+    peak_lateral_accel_mps2: float
+    residual_rms: float
+    recovered: bool = True
 
 
 def unknown_key_message(where: str, key: str, valid: list[str]) -> str:

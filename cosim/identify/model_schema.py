@@ -11,11 +11,14 @@ import math
 from typing import Any
 
 from controller import VehicleParams
+from controller.discretize import DISCRETIZATIONS
 from cosim.common.errors import ScenarioError
 from cosim.common.validators import is_number
 from cosim.identify.model_records import (
     FORMAT,
     MODEL_VEHICLE_KEYS,
+    OPTIONAL_VEHICLE_KEYS,
+    LimitRecord,
     PlantInfo,
     SpeedFit,
     Validation,
@@ -24,10 +27,10 @@ from cosim.identify.model_records import (
 
 __all__ = ["parse_model"]
 
-# per table: key -> kind ("float", "number" (inf allowed), "int", "str", "floats", "strs",
-# "table" (str -> number), "texts" (str -> str)); a trailing "?" marks an optional key
+# per table: key -> kind ("float", "int", "bool", "str", "floats", "strs", "table" (str ->
+# number), "texts" (str -> str)); a trailing "?" marks an optional key
 CONTROLLER = {"actuator_tau": "float", "delay_steps": "int", "vehicle": "table",
-              "delta_max": "float?"}  # fmt: skip
+              "delta_max": "float?", "discretization": "str?"}  # fmt: skip
 PLANT = {"file": "str", "sha256": "str", "mapping": "str", "mapping_sha256": "str",
          "interface": "str", "parameters": "table"}  # fmt: skip
 VALIDITY = {"speed_min_kmh": "float", "speed_max_kmh": "float",
@@ -38,8 +41,11 @@ SPEED_FIT = {"speed_kmh": "float", "Ccf": "float", "Ccr": "float", "Iz": "float"
              "tau": "float", "residual_rms": "float"}  # fmt: skip
 VALIDATION = {"test": "str", "speed_kmh": "float", "nrmse": "table", "max_error": "table",
               "paper_nrmse": "table"}  # fmt: skip
+LIMIT = {"test": "str", "speed_kmh": "float", "peak_lateral_accel_mps2": "float",
+         "residual_rms": "float", "recovered": "bool"}  # fmt: skip
+VEHICLE = {k: "float?" if k in OPTIONAL_VEHICLE_KEYS else "float" for k in MODEL_VEHICLE_KEYS}
 TOP = {"format": "str", "controller": "record", "plant": "record?", "validity": "record",
-       "fit": "record", "validation": "record"}  # fmt: skip
+       "fit": "record", "validation": "record", "limit": "record?"}  # fmt: skip
 
 
 def parse_model(cls: type, data: dict[str, Any], source: str) -> Any:
@@ -49,7 +55,7 @@ def parse_model(cls: type, data: dict[str, Any], source: str) -> Any:
         raise ScenarioError(f"{source}: format = {top['format']!r}; expected {FORMAT!r}")
     controller = _checked(top["controller"], CONTROLLER, f"{source}: [controller]")
     vehicle = controller["vehicle"]
-    _keys(vehicle, dict.fromkeys(MODEL_VEHICLE_KEYS, "float"), f"{source}: [controller.vehicle]")
+    _keys(vehicle, VEHICLE, f"{source}: [controller.vehicle]")
     try:
         params = VehicleParams(**vehicle)
     except (TypeError, ValueError) as exc:
@@ -60,6 +66,10 @@ def parse_model(cls: type, data: dict[str, Any], source: str) -> Any:
     if delta_max is not None and not 0.0 < delta_max < math.pi / 2:
         raise ScenarioError(f"{source}: [controller] delta_max must be in (0, pi/2) rad, got "
                             f"{delta_max!r}")  # fmt: skip
+    discretization = controller.get("discretization")
+    if discretization is not None and discretization not in DISCRETIZATIONS:
+        raise ScenarioError(f"{source}: [controller] discretization must be one of "
+                            f"{', '.join(DISCRETIZATIONS)}, got {discretization!r}")  # fmt: skip
     plant = top.get("plant")
     validity = _checked(top["validity"], VALIDITY, f"{source}: [validity]")
     fit = _checked(top["fit"], FIT, f"{source}: [fit]")
@@ -68,6 +78,9 @@ def parse_model(cls: type, data: dict[str, Any], source: str) -> Any:
         for i, row in enumerate(fit["per_speed"])
     )
     validation = _checked(top["validation"], VALIDATION, f"{source}: [validation]")
+    limit = top.get("limit")
+    if limit is not None:
+        limit = LimitRecord(**_checked(limit, LIMIT, f"{source}: [limit]"))
     return cls(
         vehicle=params,
         actuator_tau=controller["actuator_tau"],
@@ -84,8 +97,10 @@ def parse_model(cls: type, data: dict[str, Any], source: str) -> Any:
         per_speed=per_speed,
         validation=Validation(**validation),
         delta_max=delta_max,
+        discretization=discretization,
         plant=None if plant is None else PlantInfo(**_checked(plant, PLANT, f"{source}: [plant]")),
         tool=fit["tool"],
+        limit=limit,
     )
 
 
@@ -119,6 +134,10 @@ def _value(value: Any, kind: str, where: str) -> Any:
         if not number or not math.isfinite(value):
             raise fail("a finite number")
         return float(value)
+    if kind == "bool":
+        if not isinstance(value, bool):
+            raise fail("true or false")
+        return value
     if kind == "int":
         if isinstance(value, bool) or not isinstance(value, int):
             raise fail("an integer")

@@ -3,12 +3,15 @@ error, the per-speed spread, the residual, the validation error, and warnings.""
 
 from __future__ import annotations
 
+import math
+
+from cosim.identify.limit import SHAPE_BOUNDS
 from cosim.identify.model_file import IdentifiedModel
 
 __all__ = ["SPREAD_WARNING", "format_report", "warnings"]
 
 UNITS = {"m": "kg", "Iz": "kg m2", "Ccf": "N/rad", "Ccr": "N/rad", "lf": "m", "lr": "m",
-         "tau": "s"}  # fmt: skip
+         "tau": "s", "mu": "", "tyre_shape": ""}  # fmt: skip
 SPREAD_WARNING = 0.15  # relative spread of the per-speed fits that earns a warning
 TAU_SPREAD_FLOOR_S = 0.005  # a spread of the lag below this is no warning (a tenth of T)
 KINEMATIC = "the plant shows no measurable tyre slip (a kinematic model?)"
@@ -40,12 +43,16 @@ def format_report(model: IdentifiedModel) -> str:
             f"interface {plant.interface}"
             + (f", parameters {plant.parameters}" if plant.parameters else "")
         )
+    tyres = "linear tyres" if math.isinf(model.vehicle.mu) else "saturating tyres"
     lines.append(
-        f"model: 3-DOF bicycle, linear tyres (stiffness per tyre), first-order steering lag, "
+        f"model: 3-DOF bicycle, {tyres} (stiffness per tyre), first-order steering lag, "
         f"pure delay in samples of T = {model.sample_time_s:g} s"
     )
     lines.append(f"  {'parameter':<10}{'value':>14}  {'unit':<7}{'± 95 %':>11}  source")
-    for name in ("m", "Iz", "lf", "lr", "Ccf", "Ccr", "tau"):
+    names = ("m", "Iz", "lf", "lr", "Ccf", "Ccr", "tau")
+    if not math.isinf(model.vehicle.mu):
+        names += ("mu", "tyre_shape")
+    for name in names:
         value = _value(model, name)
         std = model.std.get(name)
         ci = f"{1.96 * std:.4g}" if std is not None else ""
@@ -76,6 +83,14 @@ def format_report(model: IdentifiedModel) -> str:
         f"valid for {model.speed_min_kmh:g}-{model.speed_max_kmh:g} km/h and |ay| up to "
         f"{model.lateral_accel_max_mps2:.2g} m/s2 (the range tested)"
     )
+    if model.limit is not None:
+        lim = model.limit
+        lines.append(
+            f"limit ({lim.test} at {lim.speed_kmh:g} km/h): peak lateral acceleration "
+            f"{lim.peak_lateral_accel_mps2:.3g} m/s2"
+            + ("" if math.isinf(model.vehicle.mu) else
+               f", axle curves within {100 * lim.residual_rms:.1f} % RMS of the axle loads")
+        )  # fmt: skip
     lines += [f"warning: {w}" for w in warnings(model)]
     return "\n".join(lines)
 
@@ -99,6 +114,18 @@ def warnings(model: IdentifiedModel) -> list[str]:
                 f"({spread[0]:.4g} .. {spread[1]:.4g}): the plant departs from the model's "
                 "structure; check the closed loop at the speeds you need"
             )
+    if model.limit is not None and not model.limit.recovered:
+        out.append(
+            "the car did not come back to straight running after the limit test: it spins at "
+            "its limit (the controller keeps the speed within the model's grip)"
+        )
+    if "tyre_shape" in model.sources and any(
+        math.isclose(model.vehicle.tyre_shape, b) for b in SHAPE_BOUNDS
+    ):
+        out.append(
+            f"tyre_shape ended on its search bound ({model.vehicle.tyre_shape:.3g}): the plant's "
+            "axle curves are sharper or rounder than the model's"
+        )
     worst = max(model.validation.nrmse.values(), default=0.0)
     if worst > VALIDATION_WARNING:
         out.append(
