@@ -5,16 +5,20 @@ folder, in its own layout), every ``--lat-accel`` and every controller: the prof
 ``cosim speed-profile FILE --lat-accel A --accel 2 --decel 5 [--max-speed V]``, then the run
 of it on the default plant (``cosim run --path LAP``), measured over its lap: completed, max
 and RMS lateral error, where the worst error or the failure was, lap time, smallest margin to
-the track edges, time off track. The controllers: ``default`` (what ``cosim run`` uses: the
-model calibrated to the plant, its 30 deg steering range) and, for each ``--actuator-tau``,
-the paper's textbook controller with that steering lag and ``--delta-max-deg``.
+the track edges, time off track, and how a lost lap ended (ran wide or spun). The
+controllers: ``default`` (what ``cosim run`` uses: the model calibrated to the plant, its
+saturating tyres and 30 deg steering range), with ``--linear-tyres`` the same calibrated
+model with linear tyres (``mu = inf``: no saturation in the prediction, no grip cap on the
+speed), and, for each ``--actuator-tau``, the paper's textbook controller with that steering
+lag and ``--delta-max-deg``.
 
 Writes ``OUT/profiles/*.csv`` (and their plots), ``OUT/results.csv`` (a row per run, appended
-as each run ends: an interrupted study keeps what it measured and resumes) and
-``OUT/results.md``.
+as each run ends: an interrupted study keeps what it measured and resumes), ``OUT/results.md``
+(a row per run) and ``OUT/comparison.md`` (a row per track, a column per limit and
+controller).
 
-Usage: ``python benchmarks/run_race_tracks.py TRACKS --out OUT [--lat-accel 6 8.5]
-[--actuator-tau 0 0.1] [--delta-max-deg 30] [--max-speed 120]``.
+Usage: ``python benchmarks/run_race_tracks.py TRACKS --out OUT [--lat-accel 6 8.5 9.5]
+[--linear-tyres] [--actuator-tau 0 0.1] [--delta-max-deg 30] [--max-speed 120]``.
 """
 
 from __future__ import annotations
@@ -37,8 +41,9 @@ FIELDS = (
     "track", "length_m", "lat_accel", "controller", "completed", "max_abs_e_m", "rms_e_m",
     "s_worst_m", "end_s_m", "end_time_s", "reason", "lap_time_s", "profile_lap_time_s",
     "min_margin_m", "min_margin_s_m", "off_track_time_s", "max_abs_ay_mps2",
-    "max_abs_delta_deg",
+    "max_abs_delta_deg", "max_abs_sideslip_deg",
 )  # fmt: skip
+LINEAR = "default, linear tyres"
 
 
 def plan(track: Path, lat: float, max_speed: float | None, out: Path) -> Path | None:
@@ -79,7 +84,49 @@ def drive(lap: Path, settings: dict) -> dict:
         "off_track_time_s": metrics.off_track_time_s,
         "max_abs_ay_mps2": float(np.nanmax(np.abs(record[:, ts.INDEX["ay"]]))),
         "max_abs_delta_deg": math.degrees(float(np.nanmax(np.abs(record[:, ts.INDEX["delta"]])))),
+        "max_abs_sideslip_deg": math.degrees(float(np.nanmax(np.abs(np.arctan2(
+            record[:, ts.INDEX["vy"]], record[:, ts.INDEX["vx"]]))))),
     }  # fmt: skip
+
+
+def ending(r: dict) -> str:
+    """How a lost lap ended, where and when: "**spun** at 27 %, 23.2 s"."""
+    reason = r["reason"]
+    how = next((h for h in ("spun", "ran wide") if f"({h}" in reason), reason.split(":")[0])
+    where = 100 * float(r["end_s_m"]) / float(r["length_m"])
+    return f"**{how}** at {where:.0f} %, {float(r['end_time_s']):.1f} s"
+
+
+def comparison(rows: list[dict]) -> str:
+    """A line per track, a column per (lateral limit, controller): max / RMS |e| (m) and lap
+    time of a completed lap, how a lost one ended; last, each column's tally."""
+    columns = sorted({(float(r["lat_accel"]), r["controller"]) for r in rows})
+    cells = {(r["track"], float(r["lat_accel"]), r["controller"]): r for r in rows}
+    tracks = sorted({r["track"] for r in rows})
+    head = " | ".join(f"lat. {lat:g}: {name}" for lat, name in columns)
+    lines = [f"| track | km | {head} |", "|---|---:|" + "---|" * len(columns)]
+    for track in tracks:
+        found = [cells.get((track, *c)) for c in columns]
+        km = next(float(r["length_m"]) for r in found if r) / 1000
+        text = []
+        for r in found:
+            if r is None:
+                text.append("")
+            elif r["completed"] in (True, "True"):
+                text.append(f"{float(r['max_abs_e_m']):.3f} / {float(r['rms_e_m']):.3f}, "
+                            f"{float(r['lap_time_s']):.1f} s")  # fmt: skip
+            else:
+                text.append(ending(r))
+        lines.append(f"| {track} | {km:.2f} | " + " | ".join(text) + " |")
+    tally = []
+    for c in columns:
+        runs = [cells[(t, *c)] for t in tracks if (t, *c) in cells]
+        done = [r for r in runs if r["completed"] in (True, "True")]
+        spun = sum("(spun" in r["reason"] for r in runs)
+        worst = max((float(r["max_abs_e_m"]) for r in done), default=math.nan)
+        tally.append(f"{len(done)}/{len(runs)} laps, max {worst:.3f} m, {spun} spun")
+    lines.append("| **all** | | " + " | ".join(tally) + " |")
+    return "\n".join(lines) + "\n"
 
 
 def table(rows: list[dict]) -> str:
@@ -93,7 +140,7 @@ def table(rows: list[dict]) -> str:
         done = r["completed"] in (True, "True")
         length = float(r["length_m"])
         where = f"{100 * float(r['end_s_m']) / length:.0f} %, {float(r['end_time_s']):.1f} s"
-        result = "lap" if done else f"**failed** at {where}: {r['reason'].split(' (')[0]}"
+        result = "lap" if done else f"**failed** at {where}: {r['reason']}"
         lap = (
             f"{float(r['lap_time_s']):.1f} ({float(r['profile_lap_time_s']):.1f})" if done else "-"
         )
@@ -116,12 +163,15 @@ def main() -> None:
     p.add_argument("--delta-max-deg", type=float, default=30.0,
                    help="steering bound; the tightest hairpins need more than 10 deg")  # fmt: skip
     p.add_argument("--max-speed", type=float, help="km/h (default: speed-profile's)")
+    p.add_argument("--linear-tyres", action="store_true",
+                   help="also the calibrated model with linear tyres (mu = inf)")  # fmt: skip
     args = p.parse_args()
     results = args.out / "results.csv"
     rows = list(csv.DictReader(results.open())) if results.exists() else []
     done = {(r["track"], float(r["lat_accel"]), r["controller"]) for r in rows}
     paper = {"controller_model": "paper"}
-    controllers = {"default": {}, **{
+    linear = {LINEAR: {"controller": {"vehicle": {"mu": math.inf}}}} if args.linear_tyres else {}
+    controllers = {"default": {}, **linear, **{
         f"paper, actuator_tau {tau:g}": {**paper, "controller": {
             "actuator_tau": tau, "delta_max": math.radians(args.delta_max_deg)}}
         for tau in args.actuator_tau
@@ -151,7 +201,8 @@ def main() -> None:
                 print(f"{track.stem} lat {lat:g} {name}: {row['reason']}, max |e| "
                       f"{row['max_abs_e_m']:.3f} m", flush=True)  # fmt: skip
     (args.out / "results.md").write_text(table(rows))
-    print(f"wrote {results} and {args.out / 'results.md'}")
+    (args.out / "comparison.md").write_text(comparison(rows))
+    print(f"wrote {results}, {args.out / 'results.md'} and {args.out / 'comparison.md'}")
 
 
 if __name__ == "__main__":

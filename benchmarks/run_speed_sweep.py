@@ -1,8 +1,9 @@
 """The speed sweep: the paper's controller and the calibrated one from 36 to 120 km/h.
 
 Three manoeuvres at 36, 60, 80, 100 and 120 km/h on the default plant, textbook settings
-(Np 20, Nc 5, T 0.05 s, |delta| <= 10 deg), once with the paper's uncalibrated model and once
-with the model shipped for the plant (``controller_model = "auto"``):
+(Np 20, Nc 5, T 0.05 s, |delta| <= 10 deg), with the paper's uncalibrated model, with the
+model shipped for the plant (``controller_model = "auto"``: saturating tyres, the speed
+capped by their grip) and with that model's linear tyres (``mu = inf``):
 
 * ``lane_change``: the built-in 3.5 m lane change over 30 m (its demand grows with v^2:
   beyond 0.5 mu g from about 50 km/h, beyond the tyres above 60 km/h);
@@ -13,7 +14,8 @@ with the model shipped for the plant (``controller_model = "auto"``):
 
     python benchmarks/run_speed_sweep.py [--plant P] [--workers 2] [--out folder]
 
-Prints a markdown table (max |lateral error| in m, or where the run stopped) and, with
+Prints a markdown table (max |lateral error| in m, or how and where the run stopped: spun or
+ran wide; a completed run whose target the grip capped gives its lowest target) and, with
 ``--out``, writes ``speed_sweep.csv``. The target: calibrated <= 0.3 m wherever the
 reference stays within 0.5 mu g.
 """
@@ -35,6 +37,7 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 from cosim.closedloop import build_scenario, run_closed_loop  # noqa: E402
+from cosim.closedloop import timeseries as ts  # noqa: E402
 from cosim.identify.defaults import resolve_controller_model  # noqa: E402
 
 SPEEDS_KMH = (36.0, 60.0, 80.0, 100.0, 120.0)
@@ -80,27 +83,42 @@ def peak_demand(settings: dict) -> float:
     return float(np.max(np.abs(kappa))) * (settings["speed_kmh"] / 3.6) ** 2
 
 
-def one(job: tuple[str, str, dict, dict]) -> dict:
-    name, controller, settings, model = job
-    scenario = build_scenario(**settings, controller_model=model)
+CONTROLLERS = {
+    "paper": ("paper", {}),
+    "calibrated, linear tyres": ("auto", {"controller": {"vehicle": {"mu": math.inf}}}),
+    "calibrated": ("auto", {}),
+}
+
+
+def one(job: tuple[str, str, dict]) -> dict:
+    name, controller, settings = job
+    model, extra = CONTROLLERS[controller]
+    scenario = build_scenario(**settings, **extra, controller_model=model)
     started = time.perf_counter()
-    s = run_closed_loop(scenario).summary
+    result = run_closed_loop(scenario)
+    s, v_target = result.summary, result.record[:, ts.INDEX["v_target"]]
     return {
         "manoeuvre": name, "speed_kmh": settings["speed_kmh"], "controller": controller,
         "completed": s.completed, "reason": s.reason, "max_abs_lateral_error_m":
         s.max_abs_lateral_error_m, "saturated_steps": s.steering_saturated_steps,
+        "lowest_target_kmh": 3.6 * float(np.nanmin(v_target)),
         "wall_s": time.perf_counter() - started,
     }  # fmt: skip
 
 
 def cell(row: dict) -> str:
-    """max |e_lat| (m) of a completed run; how and when an unfinished one stopped."""
+    """max |e_lat| (m) of a completed run (and its lowest target where the grip capped it);
+    how and when an unfinished one stopped."""
     if row["completed"]:
-        return f"{row['max_abs_lateral_error_m']:.3f}"
+        capped = row["lowest_target_kmh"] < row["speed_kmh"] - 0.5
+        return f"{row['max_abs_lateral_error_m']:.3f}" + (
+            f" (target down to {row['lowest_target_kmh']:.0f} km/h)" if capped else ""
+        )
     reason = row["reason"]
-    what = "spun" if "spun" in reason else reason.split(":")[0]
-    when = reason.split("at t = ", 1)[-1].split(" (")[0] if "at t = " in reason else ""
-    return f"**{what}** at {when}" if when else f"**{what}**"
+    what = next((h for h in ("spun", "ran wide") if f"({h}" in reason), None)
+    what = what or ("spun" if "spun" in reason else reason.split(":")[0])
+    when = reason.split("at t = ", 1)[-1].split(" ")[0] if "at t = " in reason else ""
+    return f"**{what}** at {when} s" if when else f"**{what}**"
 
 
 def main() -> int:
@@ -112,33 +130,32 @@ def main() -> int:
     model = resolve_controller_model("auto", args.plant)
     if model is None:
         sys.exit(f"no shipped controller model for {args.plant}: run cosim identify first")
-    controllers = {"paper": "paper", "calibrated": "auto"}
     with tempfile.TemporaryDirectory() as folder:
         sine = sine_path(Path(folder))
         runs = [(n, {**s, "plant": args.plant}) for n, s in cases(sine)]
-        jobs = [(n, c, s, control) for n, s in runs for c, control in controllers.items()]
+        jobs = [(n, c, s) for n, s in runs for c in CONTROLLERS]
         started = time.perf_counter()
         with ProcessPoolExecutor(args.workers) as pool:
             rows = list(pool.map(one, jobs))
         demands = {(n, s["speed_kmh"]): peak_demand(s) for n, s in runs}
     wall = time.perf_counter() - started
     mu_g = 9.81  # the default plant: mu = 1
-    print("| manoeuvre | km/h | reference peak ay (g) | paper | calibrated | target |")
-    print("|---|---:|---:|---:|---:|---|")
+    print("| manoeuvre | km/h | reference peak ay (g) | " + " | ".join(CONTROLLERS) + " | target |")
+    print("|---|---:|---:|" + "---:|" * len(CONTROLLERS) + "---|")
     by_key = {(r["manoeuvre"], r["speed_kmh"], r["controller"]): r for r in rows}
     failures = 0
     for name, settings in runs:
         speed = settings["speed_kmh"]
         share = demands[(name, speed)] / mu_g
-        paper, calibrated = by_key[(name, speed, "paper")], by_key[(name, speed, "calibrated")]
+        calibrated = by_key[(name, speed, "calibrated")]
         if share <= TARGET_SHARE:
             met = calibrated["completed"] and calibrated["max_abs_lateral_error_m"] <= TARGET_M
             failures += not met
             target = "met" if met else "**missed**"
         else:
             target = "beyond 0.5 mu g"
-        print(f"| {name} | {speed:g} | {share:.2f} | {cell(paper)} | {cell(calibrated)} | "
-              f"{target} |")  # fmt: skip
+        cells = " | ".join(cell(by_key[(name, speed, c)]) for c in CONTROLLERS)
+        print(f"| {name} | {speed:g} | {share:.2f} | {cells} | {target} |")
     print(f"\n{len(rows)} runs in {wall:.1f} s with {args.workers} workers")
     if args.out:
         out = Path(args.out)
