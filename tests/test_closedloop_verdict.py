@@ -11,7 +11,7 @@ from conftest import PLANAR_FMU
 
 from cosim.cli import main
 from cosim.closedloop import build_scenario, run_closed_loop
-from cosim.closedloop.verdict import SPUN_SIDESLIP, Verdict
+from cosim.closedloop.verdict import SPUN_REAR_SLIP, Verdict
 from cosim.closedloop.watch import Watch
 from cosim.common.errors import ScenarioError
 
@@ -50,18 +50,26 @@ def test_a_speed_profile_outside_the_driven_speeds_is_refused():
 
 def test_leaving_the_yaw_corridor_fails_the_run():
     verdict = Verdict(max_lateral_error=2.0, max_yaw_error=0.5)
-    assert verdict.corridor(1.0, 1.9, 0.49, 0.0) is None
-    assert verdict.corridor(1.0, 2.1, 0.0, 0.0).startswith("diverged: |lateral error| 2.10 m > 2 m")
-    assert verdict.corridor(1.0, 0.0, -0.6, 0.0).startswith("diverged: |yaw error| 34.4 deg > 28.6")
+    assert verdict.corridor(1.0, 1.9, 0.49, (0.0, 0.0)) is None
+    failed = verdict.corridor(1.0, 2.1, 0.0, (0.0, 0.0))
+    assert failed.startswith("diverged: |lateral error| 2.10 m > 2 m")
+    failed = verdict.corridor(1.0, 0.0, -0.6, (0.0, 0.0))
+    assert failed.startswith("diverged: |yaw error| 34.4 deg > 28.6")
 
 
 def test_the_verdict_says_whether_the_car_ran_wide_or_spun():
+    """By the rear slip angle: a slow hairpin's large kinematic sideslip (lr / R) with the
+    rear tyres gripping runs wide; a rear past 0.2 rad has let go."""
     verdict = Verdict(max_lateral_error=2.0, max_yaw_error=0.5)
-    assert verdict.corridor(1.0, 2.1, 0.1, -0.05).endswith(
-        "at t = 1.00 s (ran wide: sideslip 2.9 deg)"
+    assert verdict.corridor(1.0, 2.1, 0.1, (-0.05, 0.07)).endswith(
+        "at t = 1.00 s (ran wide: sideslip 2.9 deg, rear slip 4.0 deg)"
     )
-    assert verdict.corridor(1.0, 0.3, 0.6, 0.45).endswith("(spun: sideslip 25.8 deg)")
-    assert verdict.corridor(1.0, 2.1, 0.0, SPUN_SIDESLIP).endswith("(ran wide: sideslip 11.5 deg)")
+    assert verdict.corridor(1.0, 0.3, 0.6, (0.45, -0.47)).endswith(
+        "(spun: sideslip 25.8 deg, rear slip 26.9 deg)"
+    )
+    hairpin = verdict.corridor(1.0, 2.1, 0.0, (0.25, 0.1))  # lr / R = 1.232 / 5 m
+    assert hairpin.endswith("(ran wide: sideslip 14.3 deg, rear slip 5.7 deg)")
+    assert "(ran wide" in verdict.corridor(1.0, 2.1, 0.0, (0.0, SPUN_REAR_SLIP))
 
 
 @pytest.mark.parametrize(
@@ -77,9 +85,9 @@ def test_a_car_that_runs_wide_and_one_that_spins_are_told_apart(settings, how):
     leaves the corridor. The 100 km/h lane change (1.8 g) with the linear-tyre model: the
     car slides, then spins."""
     s = run_closed_loop(build_scenario(**settings)).summary
-    assert not s.completed and s.reason.startswith("diverged")
-    sideslip = float(s.reason.split(f"({how}: sideslip ")[1].split(" deg)")[0])
-    assert (sideslip > math.degrees(SPUN_SIDESLIP)) == (how == "spun")
+    assert not s.completed and s.reason.startswith("diverged") and f"({how}: " in s.reason
+    rear = float(s.reason.split("rear slip ")[1].split(" deg)")[0])
+    assert (rear > math.degrees(SPUN_REAR_SLIP)) == (how == "spun")
 
 
 def test_a_target_above_the_grip_is_capped_and_said_so():

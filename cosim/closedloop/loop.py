@@ -39,7 +39,7 @@ if TYPE_CHECKING:
     from cosim.plant import MappedPlant
 
 PROGRESS_EVERY = 40  # steps between two progress reports
-_VX, _VY = ts.INDEX["vx"] - ts.PLANT.start, ts.INDEX["vy"] - ts.PLANT.start
+_VX, _VY, _R = (ts.INDEX[n] - ts.PLANT.start for n in ("vx", "vy", "r"))
 if ts.OUTPUTS[: len(sr.INPUTS)] != sr.INPUTS:
     raise ImportError(f"the plant's outputs {ts.OUTPUTS} do not start with {sr.INPUTS}")
 
@@ -175,7 +175,7 @@ class Loop:
     def _judge(self, k: int, t: float, y: np.ndarray, rec: list[float]) -> str | None:
         """The verdict on sample ``k``: the reason the run fails here, or ``None``."""
         verdict = self.verdict
-        failed = verdict.corridor(t, rec[sr.LATERAL_ERROR], rec[sr.YAW_ERROR], _sideslip(y))
+        failed = verdict.corridor(t, rec[sr.LATERAL_ERROR], rec[sr.YAW_ERROR], self._slip(y))
         if failed is None and self.wheel is not None and k > 0:
             failed = verdict.steering(t, self.applied, self.wheel)
         if failed is None and self.plant.has_longitudinal:
@@ -211,7 +211,7 @@ class Loop:
         stop, outcome, vx = int(rec[sr.STOP]), self.outcome, float(y[_VX])
         if stop == sr.OFF_PATH:
             bound = self.scenario.max_lateral_error
-            outcome.reason = lateral_exit(t, rec[sr.LATERAL_ERROR], bound, _sideslip(y))
+            outcome.reason = lateral_exit(t, rec[sr.LATERAL_ERROR], bound, self._slip(y))
         elif stop == sr.END:  # of an open path, or one lap of a closed one
             outcome.completed = True
             outcome.reason = "completed one lap" if self.closed else "reached the end of the path"
@@ -221,6 +221,11 @@ class Loop:
             outcome.reason = (
                 f"diverged: vx = {vx:.2f} m/s at t = {t:.2f} s (the vehicle spun or stopped)"
             )
+
+    def _slip(self, y: np.ndarray) -> tuple[float, float]:
+        """Body sideslip and rear slip angle (rad, the controller model's lr) of ``y``."""
+        vx, vy, r = float(y[_VX]), float(y[_VY]), float(y[_R])
+        return _sideslip(y), math.atan2(self.config.vehicle.lr * r - vy, vx)
 
     def _fraction(self, k: int) -> float:
         """How much of the run is done: of the path (open path) or of the time (else)."""

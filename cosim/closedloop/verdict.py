@@ -7,9 +7,10 @@ fails, and ends there, when
   the car is out of its lane), or the yaw error leaves ``|psi - psi_ref| > max_yaw_error``
   (default 0.5 rad, 29 deg: the car points away from the path); both are scenario settings
   (``[limits]``) and the reason starts with "diverged". It ends with how the car left:
-  "(spun: ...)" when its body sideslip ``|atan(vy / vx)|`` is above :data:`SPUN_SIDESLIP`
-  (the car turned away from its direction of travel), else "(ran wide: ...)" (it went where
-  it pointed: the tyres gave too little, or the steering too little);
+  "(spun: ...)" when the slip angle of its rear tyres, ``atan((lr r - vy) / vx)``, is above
+  :data:`SPUN_REAR_SLIP` (the rear let go: the car turned away from where it was going),
+  else "(ran wide: ...)" (it went where it pointed: the front tyres or the steering gave too
+  little); both give the body sideslip ``atan(vy / vx)`` and the rear slip angle;
 * the speed stays far from its target: ``|vx - v_target| > max(2 m/s, 0.25 v_target)`` for
   5 s on end (only where the master controls the speed, i.e. the plant has a longitudinal
   input);
@@ -40,14 +41,15 @@ SPEED_ERROR_TIME = 5.0  # s
 STEERING_SHORT_FRACTION = 0.25  # of the applied command
 STEERING_MIN_COMMAND = math.radians(1.0)  # rad
 STEERING_SHORT_TIME = 2.0  # s
-SPUN_SIDESLIP = 0.2  # rad (11.5 deg): about twice what the default car shows at its limit
+SPUN_REAR_SLIP = 0.2  # rad (11.5 deg): about twice the default car's rear slip at its limit
 
 
-def lateral_exit(t: float, lateral: float, bound: float, sideslip: float) -> str:
-    """The reason of a run whose cross-track error ``lateral`` (m) passed ``bound``."""
+def lateral_exit(t: float, lateral: float, bound: float, slip: tuple[float, float]) -> str:
+    """The reason of a run whose cross-track error ``lateral`` (m) passed ``bound``; ``slip``:
+    the body sideslip and the rear slip angle (rad)."""
     return (
         f"diverged: |lateral error| {abs(lateral):.2f} m > {bound:g} m at t = {t:.2f} s "
-        f"{how_it_left(sideslip)}"
+        f"{how_it_left(*slip)}"
     )
 
 
@@ -72,11 +74,14 @@ def check_delays(steering_delay_steps: int, delay_steps: int, steps: int, T: flo
             )
 
 
-def how_it_left(sideslip: float) -> str:
+def how_it_left(sideslip: float, rear_slip: float) -> str:
     """``(spun: ...)`` or ``(ran wide: ...)`` for a car leaving its corridor with the body
-    sideslip ``sideslip`` (rad)."""
-    how = "spun" if abs(sideslip) > SPUN_SIDESLIP else "ran wide"
-    return f"({how}: sideslip {math.degrees(abs(sideslip)):.1f} deg)"
+    sideslip and the rear tyres' slip angle given (rad)."""
+    how = "spun" if abs(rear_slip) > SPUN_REAR_SLIP else "ran wide"
+    return (
+        f"({how}: sideslip {math.degrees(abs(sideslip)):.1f} deg, rear slip "
+        f"{math.degrees(abs(rear_slip)):.1f} deg)"
+    )
 
 
 class Verdict:
@@ -87,15 +92,17 @@ class Verdict:
         self._speed_off_since: float | None = None
         self._steering_short_since: float | None = None
 
-    def corridor(self, t: float, lateral: float, yaw_error: float, sideslip: float) -> str | None:
-        """The errors (m, rad) against the corridor, ``sideslip`` (rad) telling how it was
-        left."""
+    def corridor(
+        self, t: float, lateral: float, yaw_error: float, slip: tuple[float, float]
+    ) -> str | None:
+        """The errors (m, rad) against the corridor; ``slip`` (the body sideslip and the rear
+        slip angle, rad) tells how it was left."""
         if abs(lateral) > self.max_lateral:
-            return lateral_exit(t, lateral, self.max_lateral, sideslip)
+            return lateral_exit(t, lateral, self.max_lateral, slip)
         if abs(yaw_error) > self.max_yaw:
             return (
                 f"diverged: |yaw error| {math.degrees(abs(yaw_error)):.1f} deg > "
-                f"{math.degrees(self.max_yaw):.1f} deg at t = {t:.2f} s {how_it_left(sideslip)}"
+                f"{math.degrees(self.max_yaw):.1f} deg at t = {t:.2f} s {how_it_left(*slip)}"
             )
         return None
 
