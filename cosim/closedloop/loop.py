@@ -29,7 +29,7 @@ from controller import sample_record as sr
 from controller.sample_controller import sample_controller
 from cosim.closedloop import timeseries as ts
 from cosim.closedloop.verdict import Verdict, lateral_message
-from cosim.closedloop.watch import Watch
+from cosim.closedloop.watch import Watch, grip_cap_note
 from cosim.common.errors import FMUError, ScenarioError
 from cosim.plant import PlantTerminated
 from cosim.plant.speed_hold import speed_controller
@@ -45,7 +45,7 @@ if TYPE_CHECKING:
     from cosim.plant import MappedPlant
 
 PROGRESS_EVERY = 40  # steps between two progress reports
-_VX, _VY = ts.INDEX["vx"] - ts.PLANT.start, ts.INDEX["vy"] - ts.PLANT.start
+_VX, _VY, _R = (ts.INDEX[n] - ts.PLANT.start for n in ("vx", "vy", "r"))
 if ts.OUTPUTS[: len(sr.INPUTS)] != sr.INPUTS:
     raise ImportError(f"the plant's outputs {ts.OUTPUTS} do not start with {sr.INPUTS}")
 
@@ -145,6 +145,8 @@ class Loop:
             self.ctrl = sample_controller(self.config, self.path, reference.speed, speed_loop,
                                           self.schedule, **options)  # fmt: skip
         self.outcome.controller = self.ctrl
+        if self.ctrl.speed is not reference.speed:
+            self._warning(grip_cap_note(reference.speed, self.ctrl.speed, self.config.vehicle.mu))
         return y
 
     def _speed_loop(self) -> SpeedController | None:
@@ -170,7 +172,7 @@ class Loop:
         row[ts.PLANT] = y
         row[ts.TRACKING] = rec[sr.TRACKING]
         if rec[sr.STOP]:
-            self._stopped(rec, float(y[_VX]), t)
+            self._stopped(rec, y, t)
             return True
         failed = self._judge(k, t, y, rec)
         if failed is not None:
@@ -182,7 +184,7 @@ class Loop:
     def _judge(self, k: int, t: float, y: np.ndarray, rec: list[float]) -> str | None:
         """The verdict on sample ``k``: the reason the run fails here, or ``None``."""
         verdict = self.verdict
-        failed = verdict.yaw(t, rec[sr.YAW_ERROR])
+        failed = verdict.yaw(t, rec[sr.YAW_ERROR], self._slip(y))
         if failed is None and self.wheel is not None and k > 0:
             failed = verdict.steering(t, self.applied, self.wheel)
         if failed is None and self.plant.has_longitudinal:
@@ -205,8 +207,7 @@ class Loop:
         row[ts.QP] = rec[sr.QP]
         self.outcome.statuses.append(self.ctrl.status)
         self.in_flight.append(self.command[0])
-        sideslip = math.atan2(float(y[_VY]), float(y[_VX]))
-        for warning in self.watch.update(t, rec[sr.LATERAL_ERROR], rec[sr.DELTA], sideslip,
+        for warning in self.watch.update(t, rec[sr.LATERAL_ERROR], rec[sr.DELTA], _sideslip(y),
                                          bool(rec[sr.SATURATED])):  # fmt: skip
             self._warning(warning)
 
@@ -215,13 +216,13 @@ class Loop:
         if self.warn is not None:
             self.warn(warning)
 
-    def _stopped(self, rec: list[float], vx: float, t: float) -> None:
-        """How the run ended when the controller's supervision stopped it."""
-        stop, outcome = int(rec[sr.STOP]), self.outcome
+    def _stopped(self, rec: list[float], y: np.ndarray, t: float) -> None:
+        """How the run ended when the controller's supervision stopped it (``y``: the
+        plant's outputs)."""
+        stop, outcome, vx = int(rec[sr.STOP]), self.outcome, float(y[_VX])
         if stop == sr.OFF_PATH:
-            outcome.reason = lateral_message(
-                t, rec[sr.LATERAL_ERROR], self.scenario.max_lateral_error
-            )
+            bound = self.scenario.max_lateral_error
+            outcome.reason = lateral_message(t, rec[sr.LATERAL_ERROR], bound, self._slip(y))
         elif stop == sr.END:  # of an open path, or one lap of a closed one
             outcome.completed = True
             outcome.reason = "completed one lap" if self.closed else "reached the end of the path"
@@ -233,6 +234,11 @@ class Loop:
             )
         elif stop == sr.BAD_INPUT:
             outcome.reason = f"diverged: the controller refused its inputs at t = {t:.2f} s"
+
+    def _slip(self, y: np.ndarray) -> tuple[float, float]:
+        """Body sideslip and rear slip angle (rad, the controller model's lr) of ``y``."""
+        vx, vy, r = float(y[_VX]), float(y[_VY]), float(y[_R])
+        return _sideslip(y), math.atan2(self.config.vehicle.lr * r - vy, vx)
 
     def _fraction(self, k: int) -> float:
         """How much of the run is done: of the path (open path) or of the time (else)."""
@@ -261,6 +267,11 @@ def speed_holder(plant: MappedPlant, scenario: Scenario, T: float) -> SpeedContr
         return speed_controller(plant, scenario.plant_parameters, T, scenario.speed_control)
     except (TypeError, ValueError) as exc:
         raise ScenarioError(f"speed_control: {exc}") from None
+
+
+def _sideslip(y: np.ndarray) -> float:
+    """Body sideslip angle atan(vy / vx) (rad) of the plant's outputs ``y``."""
+    return math.atan2(float(y[_VY]), float(y[_VX]))
 
 
 def _outside(file: str, schedule: HorizonSchedule, speed_kmh: float, t: float) -> str:

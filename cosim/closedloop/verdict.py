@@ -9,7 +9,11 @@ fails, and ends there, when
 * the cross-track error leaves its corridor, ``|e_lat| > max_lateral_error`` (default 2 m:
   the car is out of its lane), or the yaw error leaves ``|psi - psi_ref| > max_yaw_error``
   (default 0.5 rad, 29 deg: the car points away from the path); both are scenario settings
-  (``[limits]``) and the reason starts with "diverged";
+  (``[limits]``) and the reason starts with "diverged". It ends with how the car left:
+  "(spun: ...)" when the slip angle of its rear tyres, ``atan((lr r - vy) / vx)``, is above
+  :data:`SPUN_REAR_SLIP` (the rear let go: the car turned away from where it was going),
+  else "(ran wide: ...)" (it went where it pointed: the front tyres or the steering gave too
+  little); both give the body sideslip ``atan(vy / vx)`` and the rear slip angle;
 * the speed stays far from its target: ``|vx - v_target| > max(2 m/s, 0.25 v_target)`` for
   5 s on end (only where the master controls the speed, i.e. the plant has a longitudinal
   input);
@@ -41,6 +45,7 @@ SPEED_ERROR_TIME = 5.0  # s
 STEERING_SHORT_FRACTION = 0.25  # of the applied command
 STEERING_MIN_COMMAND = math.radians(1.0)  # rad
 STEERING_SHORT_TIME = 2.0  # s
+SPUN_REAR_SLIP = 0.2  # rad (11.5 deg): about twice the default car's rear slip at its limit
 
 
 def check_speed_setting(speed_kmh: float, what: str = "speed") -> None:
@@ -64,9 +69,13 @@ def check_delays(steering_delay_steps: int, delay_steps: int, steps: int, T: flo
             )
 
 
-def lateral_message(t: float, lateral: float, bound: float) -> str:
-    """The reason of a run whose cross-track error left its corridor."""
-    return f"diverged: |lateral error| {abs(lateral):.2f} m > {bound:g} m at t = {t:.2f} s"
+def lateral_message(t: float, lateral: float, bound: float, slip: tuple[float, float]) -> str:
+    """The reason of a run whose cross-track error ``lateral`` (m) passed ``bound``; ``slip``:
+    the body sideslip and the rear slip angle (rad)."""
+    return (
+        f"diverged: |lateral error| {abs(lateral):.2f} m > {bound:g} m at t = {t:.2f} s "
+        f"{how_it_left(*slip)}"
+    )
 
 
 def off_track_message(time_s: float, distance_m: float, s_m: float, side: str) -> str:
@@ -74,6 +83,16 @@ def off_track_message(time_s: float, distance_m: float, s_m: float, side: str) -
     return (
         f"left the track: the CG was beyond an edge for {time_s:.2f} s over {distance_m:.1f} m "
         f"(closest to the {side} edge at s = {s_m:.1f} m)"
+    )
+
+
+def how_it_left(sideslip: float, rear_slip: float) -> str:
+    """``(spun: ...)`` or ``(ran wide: ...)`` for a car leaving its corridor with the body
+    sideslip and the rear tyres' slip angle given (rad)."""
+    how = "spun" if abs(rear_slip) > SPUN_REAR_SLIP else "ran wide"
+    return (
+        f"({how}: sideslip {math.degrees(abs(sideslip)):.1f} deg, rear slip "
+        f"{math.degrees(abs(rear_slip)):.1f} deg)"
     )
 
 
@@ -87,13 +106,14 @@ class Verdict:
         self._speed_off = Held(SPEED_ERROR_TIME)
         self._steering_short = Held(STEERING_SHORT_TIME)
 
-    def yaw(self, t: float, yaw_error: float) -> str | None:
-        """The yaw error against its corridor."""
+    def yaw(self, t: float, yaw_error: float, slip: tuple[float, float]) -> str | None:
+        """The yaw error (rad) against its corridor; ``slip`` (the body sideslip and the rear
+        slip angle, rad) tells how it was left."""
         if abs(yaw_error) <= self.max_yaw:
             return None
         return (
             f"diverged: |yaw error| {math.degrees(abs(yaw_error)):.1f} deg > "
-            f"{math.degrees(self.max_yaw):.1f} deg at t = {t:.2f} s"
+            f"{math.degrees(self.max_yaw):.1f} deg at t = {t:.2f} s {how_it_left(*slip)}"
         )
 
     def speed(self, t: float, vx: float, v_target: float) -> str | None:

@@ -19,6 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from controller import sample_record as sr
+from controller.grip_speed import grip_limited
 from controller.native_controller import controller_settings
 from controller.reference import Reference
 from cosim.closedloop.scenario import Scenario
@@ -92,9 +93,11 @@ def _summary(scenario: Scenario, config, reference, schedule, plant, fmi: str) -
 
 
 def _settings(scenario: Scenario, plant: MappedPlant):
-    """Config, reference, schedule and the C settings, as the closed loop builds them."""
+    """Config, reference, schedule, the C settings and the notes of the export, as the closed
+    loop builds them (the target speed capped by the model's grip, as a run caps it)."""
     from cosim.closedloop.loop import speed_holder
     from cosim.closedloop.schedule_file import load_schedule
+    from cosim.closedloop.watch import grip_cap_note
 
     config = scenario.mpc_config()
     if config.qp_solver != "daqp":
@@ -106,11 +109,17 @@ def _settings(scenario: Scenario, plant: MappedPlant):
     schedule = None if scenario.horizons is None else load_schedule(scenario.horizons)
     measured = "delta_wheel" in plant.extra_outputs
     _check_mapping(plant, measured)
+    holder = speed_holder(plant, scenario, config.T)
     settings, arrays = controller_settings(
-        config, reference.path, reference.speed, speed_holder(plant, scenario, config.T),
-        schedule, s_start=reference.start_s, supervision=sr.NO_STOPS, measured_wheel=measured,
+        config, reference.path, reference.speed, holder, schedule, s_start=reference.start_s,
+        supervision=sr.NO_STOPS, measured_wheel=measured,
     )  # fmt: skip
-    return config, reference, schedule, settings, arrays
+    limits = holder.accel_limits if holder is not None else None
+    capped = grip_limited(reference.speed, reference.path, config.vehicle, limits)
+    notes = []
+    if capped is not reference.speed:
+        notes.append(grip_cap_note(reference.speed, capped, config.vehicle.mu))
+    return config, reference, schedule, settings, arrays, notes
 
 
 def _widths(reference: Reference) -> np.ndarray | None:
@@ -135,7 +144,7 @@ def export_controller(scenario: Scenario, out: str | Path, fmi: str = "3") -> Ex
     out = Path(out)
     plant = open_plant(scenario.plant, scenario.mapping, interface=scenario.interface)
     try:
-        config, reference, schedule, settings, _arrays = _settings(scenario, plant)
+        config, reference, schedule, settings, _arrays, notes = _settings(scenario, plant)
         v0 = reference.speed(reference.start_s)
         starts = variables.input_start(v0)
         widths = _widths(reference)
@@ -168,7 +177,6 @@ def export_controller(scenario: Scenario, out: str | Path, fmi: str = "3") -> Ex
     files[SUMMARY] = summary
     files[f"binaries/{build.PLATFORM_DIRS[fmi]}/{interface.model_identifier}.so"] = library
     build.write_fmu(out, files)
-    notes = []
     if scenario.steering_delay_steps:
         notes.append(f"the run's steering_delay_steps = {scenario.steering_delay_steps} is the "
                      "master's transport delay, not part of the controller FMU")  # fmt: skip

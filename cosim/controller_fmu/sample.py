@@ -55,7 +55,12 @@ def check_fits(summary: dict, config: MPCConfig, reference: Reference, file: str
 
 class FMUController:
     """The controller FMU at ``path`` for a run with ``config`` and ``reference``; the
-    keywords as :class:`controller.sample_controller.PythonSampleController`'s."""
+    keywords as :class:`controller.sample_controller.PythonSampleController`'s.
+
+    Attributes:
+        speed: the run's target speed profile (the FMU drives the one it was exported with,
+            capped there by its model's grip: ``cosim export-controller`` says so).
+    """
 
     def __init__(
         self,
@@ -70,6 +75,7 @@ class FMUController:
         del s_start  # the FMU finds its first progress itself, as the loop does
         check_fits(read_summary(path), config, reference, str(path))
         self.config, self.supervision, self.start_pose = config, supervision, reference.start_pose
+        self.speed = reference.speed
         self.slave = ControllerSlave(path)
         self._wheel = "delta_wheel" in self.slave.inputs
         if self._wheel and not measured_wheel:
