@@ -32,9 +32,11 @@ def test_a_lap_on_the_shipped_raceway_reports_its_lap_time_and_margins(raceway):
 
 
 def test_leaving_a_narrow_track_fails_the_run(tmp_path):
-    """Widths of 1 cm: the lane change takes the CG beyond an edge, which ends the run."""
+    """Widths of 1 cm: the sharp lane change (a 3 m sigmoid scale, 0.23 m of error measured;
+    at 6 m the calibrated controller keeps within 5 mm) takes the CG beyond an edge, which
+    ends the run."""
     x = np.arange(0.0, 300.0, 2.0)
-    y = 3.5 / (1.0 + np.exp(-(x - 100.0) / 6.0))
+    y = 3.5 / (1.0 + np.exp(-(x - 100.0) / 3.0))
     file = tmp_path / "narrow.csv"
     rows = "".join(f"{a},{b},0.01,0.01\n" for a, b in zip(x, y, strict=True))
     file.write_text("X,Y,width_left,width_right\n" + rows)

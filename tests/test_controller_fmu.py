@@ -107,10 +107,13 @@ def test_a_bad_resource_file_is_refused_at_instantiation(fmus, tmp_path, old, ne
         ControllerSlave(_tampered(fmus["3"], tmp_path, old, new))
 
 
-def test_nonfinite_inputs_and_failed_solves_give_the_last_command_and_a_status(fmus):
-    slave = ControllerSlave(fmus["2"])
+def test_nonfinite_inputs_and_failed_solves_give_the_last_command_and_a_status(tmp_path):
+    """Euler at 1.2 m/s (the calibrated model's ZOH solves this one) makes the QP
+    infeasible."""
+    euler = build_scenario(controller={"discretization": "euler"})
+    slave = ControllerSlave(export_controller(euler, tmp_path / "euler.fmu", "2").path)
     slave.start()
-    failed = slave.sample([0.0, 2.0, 0.3, 1.2, 0.0, 0.0])  # Euler at 1.2 m/s: infeasible
+    failed = slave.sample([0.0, 2.0, 0.3, 1.2, 0.0, 0.0])
     slave.step()
     assert failed[sr.STOP] == sr.STEPPED and failed[sr.QP_SOLVED] == 0 and failed[sr.QP_FLAG] < 0
     assert failed[sr.DELTA] == 0.0  # no plan yet: the increment is 0
