@@ -4,7 +4,8 @@ The closed loops: the four manoeuvres at 36 and 54 km/h on both shipped plants, 
 lane change and a gentle sine path (5 m, wavelength 586 m) at 36, 60, 80, 100 and 120 km/h
 on the default plant, each with the calibrated controller (``auto``) and the paper's. For a
 run that ended early it reports whether a warning came first and how long before the end;
-for a completed run, any warning is a false alarm.
+for a completed run, any warning is a false alarm. The note that the target speed is capped by
+the grip (a run's start, not a sign of losing the car) is counted apart.
 
     python benchmarks/run_watch_check.py [--workers 2]
 
@@ -32,6 +33,7 @@ PLANTS = ("fmus/vehicle.fmu", "fmus/vehicle_planar.fmu")
 MANEUVERS = ("dlc", "lane_change", "circle", "iso3888_1")
 SWEEP_KMH = (36.0, 60.0, 80.0, 100.0, 120.0)
 MODELS = ("auto", "paper")
+GRIP_NOTE = "the target speed is capped by the grip"
 
 
 def sine_path(folder: Path) -> Path:
@@ -81,14 +83,16 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     with tempfile.TemporaryDirectory() as tmp, ProcessPoolExecutor(args.workers) as pool:
         rows = list(pool.map(run_one, jobs(sine_path(Path(tmp)))))
-    warned = unwarned = false_alarms = completed = 0
+    warned = unwarned = false_alarms = completed = capped = 0
     leads = []
-    for kw, done, reason, error, end, warnings in rows:
+    for kw, done, reason, error, end, notes in rows:
+        warnings = [w for w in notes if not w.startswith(GRIP_NOTE)]
+        capped += len(warnings) < len(notes)
         name = kw.get("maneuver", "sine")
         plant = Path(kw.get("plant", PLANTS[0])).name
         print(f"{'completed' if done else 'ENDED    '} {name} {kw['speed_kmh']:g} km/h {plant} "
               f"{kw['controller_model']}: max |e_lat| {error:.3f} m; {reason}"
-              + "".join(f"\n    warning: {w}" for w in warnings))  # fmt: skip
+              + "".join(f"\n    warning: {w}" for w in notes))  # fmt: skip
         if done:
             completed += 1
             false_alarms += bool(warnings)
@@ -100,7 +104,7 @@ def main(argv: list[str] | None = None) -> int:
     lead = f" ({min(leads):.2f}-{max(leads):.2f} s before the end)" if leads else ""
     print(f"\n{len(rows)} runs: {len(rows) - completed} ended early, {warned} of them warned "
           f"first{lead}, {unwarned} unwarned; {completed} completed, {false_alarms} of them "
-          f"warned")  # fmt: skip
+          f"warned; {capped} noted the grip cap")  # fmt: skip
     return 0
 
 

@@ -159,6 +159,23 @@ def test_a_growing_oscillation_is_noticed_and_a_damped_one_is_not():
     assert _feed(Watch(0.17, 0.05), drift) == []
 
 
+def test_an_error_that_jumps_at_a_bend_is_not_an_oscillation():
+    """Half-wave peaks 7, 13, 18, 22 mm, then 93 mm at the next bend (the calibrated
+    controller's 54 km/h double lane change): growing, but the last step is 4.2 times the one
+    before, which no mode does in one half-wave; with 50 mm instead (x2.3) it is warned."""
+    t = np.arange(0.0, 6.0, 0.05)
+    half = np.abs(np.sin(2 * math.pi * 0.5 * t))  # 1 s half-waves
+    sign = np.where(np.sin(2 * math.pi * 0.5 * t) >= 0, 1.0, -1.0)
+
+    def peaks(values):
+        return sign * half * np.repeat(values, 20)[: t.size]
+
+    jump = peaks([0.007, 0.013, 0.018, 0.022, 0.093, 0.01])
+    assert _feed(Watch(0.17, 0.05), jump) == []
+    (warning,) = _feed(Watch(0.17, 0.05), peaks([0.007, 0.013, 0.018, 0.022, 0.050, 0.01]))
+    assert "cross-track peaks 0.007 -> 0.013 -> 0.018 -> 0.022 -> 0.050 m" in warning
+
+
 def test_a_growing_steering_swing_and_sliding_are_noticed():
     t = np.arange(0.0, 20.0, 0.05)
     swing = 0.002 * np.exp(0.3 * t) * np.sin(2 * math.pi * 0.8 * t)  # x1.2 a half-wave

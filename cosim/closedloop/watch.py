@@ -4,7 +4,8 @@ Three signs, each reported once per run with its likely cause and the remedy (an
 start, a note when the controller caps the target speed by the grip of its tyres):
 
 * **growing oscillation**, of the cross-track error (half-waves of 0.15-4 s, each of the last
-  four peaks at least 15 % above the one before, the last above 5 cm) or of the steering
+  four peaks 1.15-2.5 times the one before, the last above 5 cm: a mode grows by about the
+  same ratio every half-wave, where a manoeuvre's next bend makes the error jump) or of the steering
   command about its own 0.5 s average (half-waves of 0.2-1 s, four peaks each 10 % above the
   one before, the last above 0.05 deg; the earlier sign of the two). The usual cause is a plant
   that responds later than the controller's model predicts (a steering lag or delay the model
@@ -15,12 +16,12 @@ start, a note when the controller caps the target speed by the grip of its tyres
 * **long saturation**: the steering command stays at its bound for 1.5 s on end: the path
   asks for more steering than the bound allows at this speed.
 
-Measured on 52 closed loops (the four manoeuvres at 36 and 54 km/h on both plants, and the
-lane change and the gentle sine of the speed sweep at 36-120 km/h, each with the calibrated
-and with the paper's controller): of the 10 that ended early, 8 were warned 0.8-9.5 s before
-(the other two, the 54 km/h circle, left the corridor 1.05 s after the start); of the 42 that
-completed, one was warned: the paper's controller on the sine at 60 km/h, whose oscillation
-grew until the path ended (0.29 m).
+Measured on 52 closed loops (``benchmarks/run_watch_check.py``: the four manoeuvres at 36
+and 54 km/h on both plants, and the lane change and the gentle sine of the speed sweep at
+36-120 km/h, each with the calibrated and with the paper's controller): of the 8 that ended
+early, 6 were warned 0.85-9.5 s before (the other two, the 54 km/h circle, left the corridor
+1.05 s after the start); of the 44 that completed, one was warned: the paper's controller on
+the sine at 60 km/h, whose oscillation grew until the path ended (0.29 m).
 """
 
 from __future__ import annotations
@@ -65,14 +66,21 @@ def grip_cap_note(original: SpeedProfile, capped: SpeedProfile, mu: float) -> st
 
 class GrowingSwing:
     """A signal swinging from side to side with growing peaks: ``count`` half-wave peaks in
-    a row, each ``growth`` times the one before, half-waves ``short``-``long`` s apart, the
-    last peak above ``min_peak``."""
+    a row, each ``growth``-``max_growth`` times the one before, half-waves ``short``-``long``
+    s apart, the last peak above ``min_peak``."""
 
     def __init__(
-        self, *, min_peak: float, growth: float, short: float, long: float, count: int = 4
+        self,
+        *,
+        min_peak: float,
+        growth: float,
+        short: float,
+        long: float,
+        count: int = 4,
+        max_growth: float = math.inf,
     ) -> None:
         self.min_peak, self.growth, self.short, self.long = min_peak, growth, short, long
-        self.count = count
+        self.count, self.max_growth = count, max_growth
         self._sign, self._peak, self._start = 0, 0.0, 0.0
         self.peaks: list[float] = []
 
@@ -90,7 +98,10 @@ class GrowingSwing:
         return (
             len(peaks) > self.count
             and peaks[-1] >= self.min_peak
-            and all(b >= self.growth * a for a, b in zip(peaks, peaks[1:], strict=False))
+            and all(
+                self.growth * a <= b <= self.max_growth * a
+                for a, b in zip(peaks, peaks[1:], strict=False)
+            )  # fmt: skip
         )
 
 
@@ -100,7 +111,8 @@ class Watch:
 
     def __init__(self, steering_bound_rad: float, T: float) -> None:
         self.bound = steering_bound_rad
-        self._lateral = GrowingSwing(min_peak=0.05, growth=1.15, short=0.15, long=4.0)
+        self._lateral = GrowingSwing(min_peak=0.05, growth=1.15, short=0.15, long=4.0,
+                                     max_growth=2.5)  # fmt: skip
         self._steering = GrowingSwing(min_peak=math.radians(0.05), growth=1.1, short=0.2,
                                       long=1.0)  # fmt: skip
         self._pole = math.exp(-T / STEERING_AVERAGE_TIME)
