@@ -4,7 +4,8 @@ The closed loops: the four manoeuvres at 36 and 54 km/h on both shipped plants, 
 lane change and a gentle sine path (5 m, wavelength 586 m) at 36, 60, 80, 100 and 120 km/h
 on the default plant, each with the calibrated controller (``auto``) and the paper's. For a
 run that ended early it reports whether a warning came first and how long before the end;
-for a completed run, any warning is a false alarm.
+for a completed run, any warning is a false alarm. The note that the controller caps the
+target speed by its tyres' grip is printed with the warnings but is no sign and not counted.
 
     python benchmarks/run_watch_check.py [--workers 2]
 
@@ -32,6 +33,7 @@ PLANTS = ("fmus/vehicle.fmu", "fmus/vehicle_planar.fmu")
 MANEUVERS = ("dlc", "lane_change", "circle", "iso3888_1")
 SWEEP_KMH = (36.0, 60.0, 80.0, 100.0, 120.0)
 MODELS = ("auto", "paper")
+GRIP_CAP_NOTE = "the target speed is capped by the grip"  # watch.grip_cap_note: no sign
 
 
 def sine_path(folder: Path) -> Path:
@@ -84,6 +86,7 @@ def main(argv: list[str] | None = None) -> int:
     warned = unwarned = false_alarms = completed = 0
     leads = []
     for kw, done, reason, error, end, warnings in rows:
+        signs = [w for w in warnings if not w.startswith(GRIP_CAP_NOTE)]
         name = kw.get("maneuver", "sine")
         plant = Path(kw.get("plant", PLANTS[0])).name
         print(f"{'completed' if done else 'ENDED    '} {name} {kw['speed_kmh']:g} km/h {plant} "
@@ -91,10 +94,10 @@ def main(argv: list[str] | None = None) -> int:
               + "".join(f"\n    warning: {w}" for w in warnings))  # fmt: skip
         if done:
             completed += 1
-            false_alarms += bool(warnings)
-        elif warnings:
+            false_alarms += bool(signs)
+        elif signs:
             warned += 1
-            leads.append(end - min(warned_at(w) for w in warnings))
+            leads.append(end - min(warned_at(w) for w in signs))
         else:
             unwarned += 1
     lead = f" ({min(leads):.2f}-{max(leads):.2f} s before the end)" if leads else ""

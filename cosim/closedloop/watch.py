@@ -17,10 +17,12 @@ start, a note when the controller caps the target speed by the grip of its tyres
 
 Measured on 52 closed loops (the four manoeuvres at 36 and 54 km/h on both plants, and the
 lane change and the gentle sine of the speed sweep at 36-120 km/h, each with the calibrated
-and with the paper's controller): of the 10 that ended early, 8 were warned 0.8-9.5 s before
-(the other two, the 54 km/h circle, left the corridor 1.05 s after the start); of the 42 that
-completed, one was warned: the paper's controller on the sine at 60 km/h, whose oscillation
-grew until the path ended (0.29 m).
+and with the paper's controller; benchmarks/run_watch_check.py): of the 8 that ended early,
+6 were warned 0.85-9.5 s before (the other two, the 54 km/h circle, left the corridor 1.05 s
+after the start); of the 44 that completed, two were warned: the paper's controller on the
+sine at 60 km/h, whose oscillation grew until the path ended (0.29 m), and the calibrated one
+on the 54 km/h double lane change, whose error peaks grow with the manoeuvre's alternating
+bends (7 to 93 mm) and then die out (a false alarm).
 """
 
 from __future__ import annotations
