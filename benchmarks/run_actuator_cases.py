@@ -4,8 +4,8 @@ The plant's actuator lag is ``tau_steer = 0.2`` s; for the double lane change an
 change at 36 and 54 km/h the paper's controller runs with its ideal actuator model, with
 ``actuator_tau = 0.2`` set by hand, and with a real one-sample steering delay in the master,
 compensated (``delay_steps = 1``) or not; and the calibrated controller: the model ``cosim
-identify`` fits to this very plant (with ``tau_steer = 0.2``), with and without the real delay
-(the identification saw no delay, so the calibrated controller does not compensate it).
+identify`` fits to this very plant (with ``tau_steer = 0.2``), without and with the real delay
+(the identification saw no delay, so it is compensated by setting ``delay_steps = 1``).
 
     python benchmarks/run_actuator_cases.py [--plant fmus/vehicle.fmu] [--tau-steer 0.2]
 """
