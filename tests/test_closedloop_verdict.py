@@ -176,6 +176,23 @@ def test_an_error_that_jumps_at_a_bend_is_not_an_oscillation():
     assert "cross-track peaks 0.007 -> 0.013 -> 0.018 -> 0.022 -> 0.050 m" in warning
 
 
+def test_a_steering_swing_that_jumps_at_a_corner_is_not_an_oscillation():
+    """Swings of a few thousandths of a degree on a straight, then 0.08 deg where a corner
+    begins (the raceway lap at 18.3 s): no warning; growing by 1.5 a half-wave: warned."""
+    t = np.arange(0.0, 3.0, 0.05)
+    half = np.sin(2 * math.pi * 1.0 * t)  # 0.5 s half-waves
+    sign = np.where(half >= 0, 1.0, -1.0)
+
+    def swings(values_deg):
+        return 0.05 + sign * np.abs(half) * np.radians(np.repeat(values_deg, 10)[: t.size])
+
+    jump = swings([0.001, 0.002, 0.003, 0.004, 0.08, 0.01])
+    assert _feed(Watch(0.5, 0.05), np.zeros_like(t), delta=jump) == []
+    growing = swings([0.02, 0.03, 0.045, 0.07, 0.1, 0.01])
+    (warning,) = _feed(Watch(0.5, 0.05), np.zeros_like(t), delta=growing)
+    assert warning.startswith("the steering oscillates with growing amplitude")
+
+
 def test_a_growing_steering_swing_and_sliding_are_noticed():
     t = np.arange(0.0, 20.0, 0.05)
     swing = 0.002 * np.exp(0.3 * t) * np.sin(2 * math.pi * 0.8 * t)  # x1.2 a half-wave

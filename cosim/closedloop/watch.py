@@ -4,10 +4,12 @@ Three signs, each reported once per run with its likely cause and the remedy (an
 start, a note when the controller caps the target speed by the grip of its tyres):
 
 * **growing oscillation**, of the cross-track error (half-waves of 0.15-4 s, each of the last
-  four peaks 1.15-2.5 times the one before, the last above 5 cm: a mode grows by about the
-  same ratio every half-wave, where a manoeuvre's next bend makes the error jump) or of the steering
-  command about its own 0.5 s average (half-waves of 0.2-1 s, four peaks each 10 % above the
-  one before, the last above 0.05 deg; the earlier sign of the two). The usual cause is a plant
+  four peaks 1.15-3 times the one before, the last above 5 cm) or of the steering command
+  about its own 0.5 s average (half-waves of 0.2-1 s, four peaks each 1.1-3 times the one
+  before, the last above 0.05 deg; the earlier sign of the two). The ceiling of 3
+  (:data:`MAX_GROWTH`): a mode grows by about the same ratio every half-wave (at most
+  1.2-2.0 in the runs of the record below that were warned), where a manoeuvre's next bend or
+  a corner after a straight makes the signal jump from nothing. The usual cause is a plant
   that responds later than the controller's model predicts (a steering lag or delay the model
   lacks);
 * **sliding**: the body sideslip angle atan(vy / vx) above 0.1 rad (5.7 deg): the tyres are at
@@ -34,6 +36,7 @@ from controller.tyres import G
 from cosim.closedloop.held import Held
 
 SIDESLIP_MAX = 0.1  # rad
+MAX_GROWTH = 3.0  # the most a growing swing's half-wave peak may be over the one before
 SATURATION_TIME = 1.5  # s
 STEERING_AVERAGE_TIME = 0.5  # s, the low-pass the steering swings about
 
@@ -112,9 +115,9 @@ class Watch:
     def __init__(self, steering_bound_rad: float, T: float) -> None:
         self.bound = steering_bound_rad
         self._lateral = GrowingSwing(min_peak=0.05, growth=1.15, short=0.15, long=4.0,
-                                     max_growth=2.5)  # fmt: skip
+                                     max_growth=MAX_GROWTH)  # fmt: skip
         self._steering = GrowingSwing(min_peak=math.radians(0.05), growth=1.1, short=0.2,
-                                      long=1.0)  # fmt: skip
+                                      long=1.0, max_growth=MAX_GROWTH)  # fmt: skip
         self._pole = math.exp(-T / STEERING_AVERAGE_TIME)
         self._average: float | None = None
         self._saturated = Held(SATURATION_TIME)
