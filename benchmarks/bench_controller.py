@@ -19,7 +19,9 @@ solution (largest difference of the first steering increment).
 Summary lines give, from the same run, the step against its floor at 20/5 and 60/30 (target
 <= 2), the native (C) step against the NumPy one (``kernel = "python"``; the cases without
 that label use the default, native where a C compiler is found: see the ``kernel`` column),
-DAQP against OSQP and the actuator model (``actuator_tau = 0.2``) against the plain model.
+DAQP against OSQP, the actuator model (``actuator_tau = 0.2``) against the plain model, and the
+default calibrated controller of the shipped plant (saturating tyres, ZOH, its actuator
+model, 30 deg) against the paper's.
 
     python benchmarks/bench_controller.py [--steps 400] [--repeats 3] [--check] [--csv out.csv]
 """
@@ -27,6 +29,7 @@ DAQP against OSQP and the actuator model (``actuator_tau = 0.2``) against the pl
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import os
 import platform
 import time
@@ -38,6 +41,7 @@ import pandas as pd
 from controller import LTVMPC, MPCConfig, make_maneuver
 from controller.qp_record import RecordedQP, record_qps
 from controller.simulate import bicycle_plant_rhs
+from cosim.closedloop import build_scenario
 
 HORIZONS = ((12, 3), (20, 5), (35, 5), (60, 30))
 
@@ -108,6 +112,8 @@ def exact_first_move_error(record: list[RecordedQP]) -> tuple[float, float]:
 
 def cases() -> list[tuple[str, float, MPCConfig]]:
     out = []
+    # the default controller of the shipped plant: saturating tyres, ZOH, actuator model
+    calibrated = build_scenario(controller_model="auto").mpc_config()
     for solver in ("daqp", "osqp"):
         for np_, nc in HORIZONS:
             out.append((f"dlc 36 km/h {solver}", 10.0, MPCConfig(np=np_, nc=nc, qp_solver=solver)))
@@ -121,6 +127,8 @@ def cases() -> list[tuple[str, float, MPCConfig]]:
                     MPCConfig(np=np_, nc=nc, discretization="zoh")))  # fmt: skip
         out.append(("dlc 36 km/h osqp direct QP", 10.0,
                     MPCConfig(np=np_, nc=nc, qp_solver="osqp", whiten=False)))  # fmt: skip
+        out.append(("dlc 36 km/h daqp calibrated", 10.0,
+                    dataclasses.replace(calibrated, np=np_, nc=nc)))  # fmt: skip
     for solver in ("daqp", "osqp"):
         for np_, nc in HORIZONS:
             out.append((f"dlc 54 km/h, 2.5 deg {solver}", 15.0,
@@ -203,6 +211,7 @@ def _ratios(table: pd.DataFrame) -> None:
             ("C step / NumPy step", "dlc 36 km/h daqp", "dlc 36 km/h daqp, NumPy kernel"),
             ("daqp / osqp", "dlc 36 km/h daqp", "dlc 36 km/h osqp"),
             ("actuator 0.2 s / plain", "dlc 36 km/h daqp actuator 0.2 s", "dlc 36 km/h daqp"),
+            ("calibrated / paper", "dlc 36 km/h daqp calibrated", "dlc 36 km/h daqp"),
         )
         for name, num, den in pairs:
             if (num, horizon) in med and (den, horizon) in med:

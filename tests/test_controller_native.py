@@ -95,16 +95,27 @@ def test_native_kernel_with_saturating_tyres_builds_the_same_qp(dlc, mode, disc,
     for _ in range(30):
         x, table, u_prev, wheel, sent = _random_inputs(rng, dlc, delay)
         beyond += abs(wheel - (x[0] + vehicle.lf * x[3]) / max(x[1], 1.0)) > peak
-        for mpc in (ref, nat):
-            mpc._sent.clear()
-            mpc._sent.extend(sent.tolist())
-            mpc._build(x.copy(), table, u_prev, wheel)
-        for name in BUFFERS:
-            a, b = getattr(ref, name), getattr(nat, name)
-            finite = np.isfinite(a)
-            assert np.array_equal(finite, np.isfinite(b)), name
-            assert np.abs(a[finite] - b[finite]).max() <= 2e-11 * np.abs(a[finite]).max(), name
+        _build_both(ref, nat, x, table, u_prev, wheel, sent)
+        _assert_same_buffers(ref, nat, 2e-11)
     assert 3 < beyond < 27
+
+
+def _build_both(ref, nat, x, table, u_prev, wheel, sent) -> None:
+    """Both kernels build the QP of the same inputs, with the same commands in flight."""
+    for mpc in (ref, nat):
+        mpc._sent.clear()
+        mpc._sent.extend(sent.tolist())
+        mpc._build(x.copy(), table, u_prev, wheel)
+
+
+def _assert_same_buffers(ref, nat, rel: float) -> None:
+    """Every QP buffer of the native kernel within ``rel`` (of its largest entry) of NumPy's,
+    non-finite entries (unbounded rows) in the same places."""
+    for name in BUFFERS:
+        a, b = getattr(ref, name), getattr(nat, name)
+        finite = np.isfinite(a)
+        assert np.array_equal(finite, np.isfinite(b)), name
+        assert np.abs(a[finite] - b[finite]).max() <= rel * np.abs(a[finite]).max(), name
 
 
 @needs_native
@@ -114,14 +125,8 @@ def test_native_kernel_at_long_horizons(dlc):
     for _ in range(10):
         x, _, u_prev, wheel, sent = _random_inputs(rng, dlc, 1)
         table = dlc.sample_table(x[5] + x[1] * np.arange(2, 62) * 0.05)
-        for mpc in (ref, nat):
-            mpc._sent.clear()
-            mpc._sent.extend(sent.tolist())
-            mpc._build(x.copy(), table, u_prev, wheel)
-        for name in BUFFERS:
-            a, b = getattr(ref, name), getattr(nat, name)
-            finite = np.isfinite(a)
-            assert np.abs(a[finite] - b[finite]).max() <= 1e-11 * np.abs(a[finite]).max(), name
+        _build_both(ref, nat, x, table, u_prev, wheel, sent)
+        _assert_same_buffers(ref, nat, 1e-11)
 
 
 @needs_native

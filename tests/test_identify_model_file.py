@@ -94,7 +94,11 @@ def test_the_delay_is_converted_to_the_run_sample_time():
     ],
 )
 def test_bad_files_are_refused_with_one_line(tmp_path, edit, message):
-    path = _model().write(tmp_path / "m.toml")
+    _assert_refused(_model().write(tmp_path / "m.toml"), edit, message)
+
+
+def _assert_refused(path, edit: tuple[str, str], message: str) -> None:
+    """The model file at ``path`` with ``edit`` (old, new) applied is refused in one line."""
     text = path.read_text()
     assert edit[0] in text
     path.write_text(text.replace(edit[0], edit[1], 1))
@@ -229,13 +233,7 @@ def test_a_file_without_the_tyres_limit_is_read_as_linear_tyres(tmp_path):
     ],
 )  # fmt: skip
 def test_bad_limit_values_are_refused_with_one_line(tmp_path, edit, message):
-    path = _limited().write(tmp_path / "m.toml")
-    text = path.read_text()
-    assert edit[0] in text
-    path.write_text(text.replace(edit[0], edit[1], 1))
-    with pytest.raises(ScenarioError, match=message) as info:
-        load_controller_model(path)
-    assert "\n" not in str(info.value)
+    _assert_refused(_limited().write(tmp_path / "m.toml"), edit, message)
 
 
 def test_a_discretisation_is_kept_and_sets_the_controller(tmp_path):
