@@ -34,7 +34,7 @@ SCRIPT = textwrap.dedent(
     space = HorizonSpace((1, 30), (1, 8))
     context = {"plant_sha256": "toy", "scenario": {"speed_kmh": 54, "manoeuvre": "dlc"}}
     if __name__ == "__main__":
-        factory = toy_factory(sleep=0.04, marker_dir=marker_dir)
+        factory = toy_factory(sleep=0.1, marker_dir=marker_dir)
         with EvaluationStore(store_path) as store, LocalExecutor(factory, workers=2) as ex:
             objective = StoredObjective(store, context, ex, space.to_candidate)
             try:
@@ -63,6 +63,8 @@ def run_tuning(tmp_path, name, store, kill_after=None, sig=None):
                 assert proc.poll() is None, "the tuning ended before it could be interrupted"
                 assert time.monotonic() < deadline
                 time.sleep(0.02)
+            # 64 candidates of 0.1 s on 2 workers: over 3 s, the signal comes after about 1 s
+            assert proc.poll() is None, "the tuning ended before it could be interrupted"
             proc.send_signal(sig)
         proc.wait(timeout=120)
     finally:
