@@ -162,7 +162,8 @@ def test_a_growing_oscillation_is_noticed_and_a_damped_one_is_not():
 def test_an_error_that_jumps_at_a_bend_is_not_an_oscillation():
     """Half-wave peaks 7, 13, 18, 22 mm, then 93 mm at the next bend (the calibrated
     controller's 54 km/h double lane change): growing, but the last step is 4.2 times the one
-    before, which no mode does in one half-wave; with 50 mm instead (x2.3) it is warned."""
+    before, which no mode does in one half-wave; with 50 mm instead (x2.3) it is warned, and
+    so is a swing whose first step only is a jump."""
     t = np.arange(0.0, 6.0, 0.05)
     half = np.abs(np.sin(2 * math.pi * 0.5 * t))  # 1 s half-waves
     sign = np.where(np.sin(2 * math.pi * 0.5 * t) >= 0, 1.0, -1.0)
@@ -174,6 +175,10 @@ def test_an_error_that_jumps_at_a_bend_is_not_an_oscillation():
     assert _feed(Watch(0.17, 0.05), jump) == []
     (warning,) = _feed(Watch(0.17, 0.05), peaks([0.007, 0.013, 0.018, 0.022, 0.050, 0.01]))
     assert "cross-track peaks 0.007 -> 0.013 -> 0.018 -> 0.022 -> 0.050 m" in warning
+    # a mode's first swing out of the noise may jump (the calibrated controller at Np 12,
+    # Nc 5 on the 54 km/h lane change: 0.017 -> 0.075 -> 0.127 -> 0.251 -> 0.373 m)
+    (warning,) = _feed(Watch(0.17, 0.05), peaks([0.017, 0.075, 0.127, 0.251, 0.373, 0.01]))
+    assert "cross-track peaks 0.017 -> 0.075 -> 0.127 -> 0.251 -> 0.373 m" in warning
 
 
 def test_a_steering_swing_that_jumps_at_a_corner_is_not_an_oscillation():

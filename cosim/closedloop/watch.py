@@ -7,9 +7,10 @@ start, a note when the controller caps the target speed by the grip of its tyres
   four peaks 1.15-3 times the one before, the last above 5 cm) or of the steering command
   about its own 0.5 s average (half-waves of 0.2-1 s, four peaks each 1.1-3 times the one
   before, the last above 0.05 deg; the earlier sign of the two). The ceiling of 3
-  (:data:`MAX_GROWTH`): a mode grows by about the same ratio every half-wave (at most
-  1.2-2.0 in the runs of the record below that were warned), where a manoeuvre's next bend or
-  a corner after a straight makes the signal jump from nothing. The usual cause is a plant
+  (:data:`MAX_GROWTH`; not on the first of the four steps, a mode's first swing out of the
+  noise): a mode grows by about the same ratio every half-wave (at most 1.2-2.0 in the runs
+  of the record below that were warned), where a manoeuvre's next bend or a corner after a
+  straight makes the signal jump at its latest half-wave. The usual cause is a plant
   that responds later than the controller's model predicts (a steering lag or delay the model
   lacks);
 * **sliding**: the body sideslip angle atan(vy / vx) above 0.1 rad (5.7 deg): the tyres are at
@@ -69,7 +70,8 @@ def grip_cap_note(original: SpeedProfile, capped: SpeedProfile, mu: float) -> st
 
 class GrowingSwing:
     """A signal swinging from side to side with growing peaks: ``count`` half-wave peaks in
-    a row, each ``growth``-``max_growth`` times the one before, half-waves ``short``-``long``
+    a row, each at least ``growth`` times the one before and, but for the first (a mode's
+    first swing out of the noise), at most ``max_growth`` times; half-waves ``short``-``long``
     s apart, the last peak above ``min_peak``."""
 
     def __init__(
@@ -101,10 +103,8 @@ class GrowingSwing:
         return (
             len(peaks) > self.count
             and peaks[-1] >= self.min_peak
-            and all(
-                self.growth * a <= b <= self.max_growth * a
-                for a, b in zip(peaks, peaks[1:], strict=False)
-            )  # fmt: skip
+            and all(b >= self.growth * a for a, b in zip(peaks, peaks[1:], strict=False))
+            and all(b <= self.max_growth * a for a, b in zip(peaks[1:], peaks[2:], strict=False))
         )
 
 
