@@ -25,7 +25,11 @@ ENV = {**os.environ, "PYTHONPATH": os.pathsep.join([str(TESTS), str(TESTS.parent
 
 SCRIPT = textwrap.dedent(
     """
+    import signal
     import sys
+    # Ctrl-C as in a terminal: a job started in the background by a non-interactive shell
+    # (nohup ... &) inherits SIGINT ignored, and Python then installs no KeyboardInterrupt
+    signal.signal(signal.SIGINT, signal.default_int_handler)
     from cosim.tuning import EvaluationStore, HorizonSpace, LocalExecutor, StoredObjective
     from tuning_doubles import rs, toy_factory
     from cosim.tuning.tune import tune
