@@ -261,7 +261,9 @@ def test_export_controller_writes_the_fmu_and_libcosims_system_structure(tmp_pat
     assert not out.exists()
     plant = cs_plant(tmp_path, "2")
     assert main([*args, "--plant", str(plant), "--mapping", str(CS_MAPPING)]) == 0
-    assert f"wrote {out} (FMI 2.0 Co-Simulation" in capsys.readouterr().out
+    printed = capsys.readouterr().out
+    assert f"wrote {out} (FMI 2.0 Co-Simulation" in printed
+    assert printed.startswith("controller model: the paper's (uncalibrated: no model identified")
     text = osp.read_text()
     assert 'source="mpc.fmu"' in text and '<InitialValue variable="vehicle.v0">' in text
     assert main([*args, "--plant", str(plant), "--mapping", str(CS_MAPPING)]) == 2

@@ -110,7 +110,9 @@ def test_robustness_runs_table_and_plot(tmp_path, capsys):
     md = (out / "robustness.md").read_text()
     assert "| ice | dlc | 54 | mu=0.2, tau_steer=0 |" in md
     assert (out / "robustness.png").stat().st_size > 10_000
-    assert "2 runs" in capsys.readouterr().out
+    printed = capsys.readouterr().out
+    assert "2 runs" in printed
+    assert printed.startswith("controller model: calibrated to vehicle.fmu (vehicle.toml, shipped)")
 
 
 def test_robustness_marks_failed_runs(tmp_path):

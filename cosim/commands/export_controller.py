@@ -12,6 +12,7 @@ from cosim.commands.options import (
     add_controller_options,
     add_path_option,
     add_run_options,
+    print_scenario_model,
     scenario_overrides,
 )
 from cosim.common.errors import CosimError
@@ -57,6 +58,7 @@ def run(args: argparse.Namespace) -> int:
         from cosim.controller_fmu.system_structure import check_plant
 
         check_plant(Path(scenario.plant))
+    print_scenario_model(scenario)
     start = time.perf_counter()
     result = export_controller(scenario, args.out, args.fmi)
     seconds = time.perf_counter() - start

@@ -16,6 +16,7 @@ from cosim.common.errors import CosimError
 
 if TYPE_CHECKING:
     from cosim.closedloop.overrides import ScenarioOverrides
+    from cosim.closedloop.scenario import Scenario
 
 DEFAULT_WORKERS = 2
 STORE_HELP = "cosim_evaluations.sqlite in the working folder"  # cosim.horizons.study.DEFAULT_STORE
@@ -223,6 +224,16 @@ def key_value(item: str, flag: str) -> tuple[str, float]:
         return key.strip(), float(value)
     except ValueError:
         raise CosimError(f"{flag} expects NAME=NUMBER (e.g. m=1900), got {item!r}") from None
+
+
+def print_scenario_model(scenario: Scenario, speeds_kmh: list[float] | None = None) -> None:
+    """The scenario's controller model on one line, with notes where its speeds (default the
+    scenario's) or plant parameters leave the model's record (``cosim run`` prints it too)."""
+    from cosim.identify.model_choice import describe_model
+
+    print(describe_model(scenario.controller_model, scenario.plant, scenario.mapping,
+                         speeds_kmh=speeds_kmh or [scenario.speed_kmh],
+                         plant_parameters=scenario.plant_parameters))  # fmt: skip
 
 
 def number(value: float | None, spec: str) -> str:

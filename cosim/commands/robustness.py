@@ -8,6 +8,7 @@ from cosim.commands.options import (
     add_controller_options,
     add_out_options,
     add_run_options,
+    print_scenario_model,
     scenario_overrides,
 )
 
@@ -30,6 +31,7 @@ def run(args: argparse.Namespace) -> int:
     perturbations = load_perturbations(args.perturbations)
     overrides = scenario_overrides(args)
     base = load_scenario(args.scenario, overrides) if args.scenario else overrides.apply()
+    print_scenario_model(base, args.speed)
     table = run_robustness(
         base, perturbations, args.out, maneuvers=args.maneuver, speeds_kmh=args.speed, report=print
     )

@@ -15,6 +15,7 @@ from cosim.commands.options import (
     add_run_options,
     degrees,
     number,
+    print_scenario_model,
     scenario_overrides,
 )
 from cosim.common.errors import CosimError
@@ -72,11 +73,7 @@ def run(args: argparse.Namespace) -> int:
             f"--speed {args.speed:g} would be ignored: the run has a speed profile "
             "(speed_profile or the path file's speed column); drop --speed or the profile"
         )
-    from cosim.identify.model_choice import describe_model
-
-    print(describe_model(scenario.controller_model, scenario.plant, scenario.mapping,
-                         speeds_kmh=[scenario.speed_kmh],
-                         plant_parameters=scenario.plant_parameters))  # fmt: skip
+    print_scenario_model(scenario)
     try:
         with _progress_bar(args.no_progress) as progress:
             result = run_closed_loop(scenario, progress=progress, warn=_warn)
