@@ -194,17 +194,17 @@ static void affine_step(int n, const double *a, const double *b, const double *d
     }
 }
 
-/* Fill the QP data; returns the cost scale 1 / max diag of the unscaled H */
-double mpc_kernel_run(const mpc_kernel *k) {
-    const int np = k->np, nc = k->nc, rows = 2 * np;
-    const double *in = k->in, *ref = k->ref;
+/* The state the plan starts from (yaw on the reference's branch, speed floored, the commands
+ * in flight applied), the free response (du = 0: u_prev held) in free_x and the Markov
+ * parameters of the increment form in markov */
+static void predict(const mpc_kernel *k, double *free_x, double *markov) {
+    const int np = k->np;
+    const double *in = k->in;
     double x[NMAX], a[NMAX * NMAX], b[NMAX], d[NMAX], zero[NMAX] = {0.0};
     double wheel = in[6], acting = in[7], u_prev = in[8];
-    double *free_x = k->work, *markov = k->work + (np + 1) * NMAX;
-    double *th_w = markov + np * NMAX;
 
     memcpy(x, in, sizeof(double) * NV);
-    double phi0 = ref[2]; /* the yaw on the reference's branch */
+    double phi0 = k->ref[2]; /* the yaw on the reference's branch */
     x[PHI] = phi0 + wrap_angle(x[PHI] - phi0);
     if (x[1] < k->v_min) x[1] = k->v_min;
     int n = discrete_model(k, x, wheel, acting, a, b, d);
@@ -214,18 +214,20 @@ double mpc_kernel_run(const mpc_kernel *k) {
         affine_step(n, a, b, d, x, in[9 + i], y);
         memcpy(x, y, sizeof(double) * n);
     }
-    /* free response (du = 0: u_prev held) and Markov parameters of the increment form */
     memcpy(free_x, x, sizeof(double) * n);
     for (int s = 1; s <= np; s++)
         affine_step(n, a, b, d, free_x + (s - 1) * NMAX, u_prev, free_x + s * NMAX);
     memcpy(markov, b, sizeof(double) * n);
     for (int s = 1; s < np; s++)
         affine_step(n, a, b, zero, markov + (s - 1) * NMAX, 1.0, markov + s * NMAX);
+}
 
-    /* Theta rows and free-response errors: yaw, then lateral (path: cross-track; paper: Y) */
+/* Theta rows and free-response errors: yaw, then lateral (path: cross-track; paper: Y) */
+static void outputs(const mpc_kernel *k, const double *free_x, const double *markov) {
+    const int np = k->np, nc = k->nc;
     double *th_phi = k->th, *th_lat = k->th + np * nc, *e_phi = k->e, *e_lat = k->e + np;
     for (int s = 0; s < np; s++) {
-        const double *r = ref + 4 * s, *fr = free_x + (s + 1) * NMAX;
+        const double *r = k->ref + 4 * s, *fr = free_x + (s + 1) * NMAX;
         double cr = cos(r[2]), sr = sin(r[2]);
         for (int j = 0; j < nc; j++) {
             if (j > s) { /* move j acts from step j + 1 on */
@@ -240,8 +242,12 @@ double mpc_kernel_run(const mpc_kernel *k) {
         e_lat[s] = k->path_mode ? cr * (fr[YPOS] - r[1]) - sr * (fr[XPOS] - r[0])
                                 : fr[YPOS] - r[1];
     }
+}
 
-    /* cost 0.5 z'Hz + f'z: H = Theta' 2Q Theta + 2r I, f = Theta' 2Q e; scaled by 1/max diag */
+/* cost 0.5 z'Hz + f'z: H = Theta' 2Q Theta + 2r I, f = Theta' 2Q e, scaled by 1 / max diag;
+ * returns the scale. th_w: scratch for the weighted Theta */
+static double cost(const mpc_kernel *k, double *th_w) {
+    const int np = k->np, nc = k->nc, rows = 2 * np;
     double *h = k->h, *f = k->f;
     for (int s = 0; s < rows; s++) {
         double q = s < np ? k->q2_phi : k->q2_lat;
@@ -291,8 +297,14 @@ double mpc_kernel_run(const mpc_kernel *k) {
     double scale = 1.0 / hmax;
     for (int i = 0; i < nc * nc; i++) h[i] *= scale;
     for (int j = 0; j < nc; j++) f[j] *= scale;
+    return scale;
+}
 
-    /* bounds: commands, soft corridors, and a slack bound that keeps du = 0 feasible */
+/* bounds: commands, soft corridors, and a slack bound that keeps du = 0 feasible */
+static void bounds(const mpc_kernel *k) {
+    const int np = k->np, nc = k->nc;
+    double u_prev = k->in[8];
+    const double *e_phi = k->e, *e_lat = k->e + np;
     for (int j = 0; j < nc; j++) {
         k->lower[k->row_angle + j] = -k->delta_max - u_prev;
         k->upper[k->row_angle + j] = k->delta_max - u_prev;
@@ -312,5 +324,15 @@ double mpc_kernel_run(const mpc_kernel *k) {
     }
     double eps_ub = 1.001 * needed + 1e-6;
     k->upper[k->row_eps] = k->eps_max > eps_ub ? k->eps_max : eps_ub;
+}
+
+/* Fill the QP data; returns the cost scale 1 / max diag of the unscaled H */
+double mpc_kernel_run(const mpc_kernel *k) {
+    double *free_x = k->work, *markov = k->work + (k->np + 1) * NMAX;
+    double *th_w = markov + k->np * NMAX;
+    predict(k, free_x, markov);
+    outputs(k, free_x, markov);
+    double scale = cost(k, th_w);
+    bounds(k);
     return scale;
 }
