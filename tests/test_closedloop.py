@@ -209,6 +209,7 @@ def test_mapping_without_steering_input(tmp_path):
         run_closed_loop(build_scenario(mapping=str(path)))
 
 
+@pytest.mark.slow
 def test_cli_run_writes_outputs_and_reports_errors(tmp_path):
     out = tmp_path / "dlc36"
     run = subprocess.run(

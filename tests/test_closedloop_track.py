@@ -49,6 +49,7 @@ def test_leaving_a_narrow_track_fails_the_run(tmp_path):
     assert f"for {s.off_track_time_s:.2f} s over {s.off_track_distance_m:.1f} m" in s.reason
 
 
+@pytest.mark.slow
 def test_the_run_is_plotted_along_its_path_with_the_file_name_in_the_title(raceway, tmp_path):
     written = write_run(raceway, tmp_path)
     assert {"along_path.png", "worst_stretch.png"} <= set(written.files)

@@ -199,6 +199,7 @@ def test_malformed_mapping_file(tmp_path):
         load_mapping(path)
 
 
+@pytest.mark.slow
 def test_cli_inspect_reports_interface_and_coverage(vehicle_fmu, third_party_fmu):
     from cosim.cli import main
 

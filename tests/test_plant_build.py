@@ -50,6 +50,7 @@ def test_committed_fmu_passes_fmi_validation(fmu, source):
     assert read_model_description(str(fmu)).fmiVersion == "3.0"
 
 
+@pytest.mark.slow
 def test_rebuild_gives_same_interface_with_units_and_descriptions(tmp_path):
     out = build_fmu(VEHICLE_MO, tmp_path / "v.fmu")
     assert validate_fmu(str(out)) == []

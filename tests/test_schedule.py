@@ -150,6 +150,7 @@ def test_a_switch_keeps_the_steering_increment_within_its_bound(monkeypatch) -> 
     assert max(cold_jumps) > 1.5 * config.ddelta_max
 
 
+@pytest.mark.slow
 def test_scheduled_run_records_horizons_and_switches(vehicle_fmu, tmp_path) -> None:
     from cosim.closedloop import build_scenario, run_closed_loop, write_run
 

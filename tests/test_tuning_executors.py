@@ -80,6 +80,7 @@ def test_dying_workers_blame_only_the_culprit(tmp_path):
     assert deaths == 4
 
 
+@pytest.mark.slow
 def test_culprit_alone_and_single_worker(tmp_path):
     factory = toy_factory(marker_dir=tmp_path, segfault_for=[(3, 3)], exit_for=[(4, 1)])
     with LocalExecutor(factory, workers=1) as executor:
