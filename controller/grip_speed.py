@@ -29,11 +29,12 @@ import numpy as np
 from controller.accel_limits import AccelLimits
 from controller.params import VehicleParams
 from controller.paths import ReferencePath
+from controller.speed import SpeedController
 from controller.speed_planner import plan_speed
 from controller.speed_profile import SpeedProfile
 from controller.tyres import G
 
-__all__ = ["GRIP_FRACTION", "NODE_SPACING", "deepest_cut", "grip_limited"]
+__all__ = ["GRIP_FRACTION", "NODE_SPACING", "deepest_cut", "grip_limited", "target_speed"]
 
 GRIP_FRACTION = 0.9  # f: the share of the model's grip mu g the target may ask for
 NODE_SPACING = 2.0  # m, the grid of the grip profile's nodes
@@ -73,6 +74,19 @@ def grip_limited(
     capped = SpeedProfile(*_lower_envelope(s, original, cap), period=speed.period)
     capped.grip_key = key
     return capped
+
+
+def target_speed(
+    speed: SpeedProfile,
+    path: ReferencePath,
+    vehicle: VehicleParams,
+    speed_controller: SpeedController | None,
+) -> SpeedProfile:
+    """The target a per-sample controller drives: ``speed`` capped by ``vehicle``'s grip
+    within the limits of its ``speed_controller`` (``None``: the plant's speed is not
+    commanded, no cap)."""
+    limits = speed_controller.accel_limits if speed_controller is not None else None
+    return grip_limited(speed, path, vehicle, limits)
 
 
 def deepest_cut(original: SpeedProfile, capped: SpeedProfile) -> tuple[float, float, float]:

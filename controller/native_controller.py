@@ -18,7 +18,7 @@ import numpy as np
 
 from controller import sample_record as sr
 from controller.config import MPCConfig
-from controller.grip_speed import grip_limited
+from controller.grip_speed import target_speed
 from controller.horizon_schedule import HorizonSchedule, Switch
 from controller.native_kernel import PathData, load_library, unavailable_reason
 from controller.native_step import MPCSettings, declare, mpc_settings, views
@@ -114,9 +114,8 @@ def controller_settings(
 ) -> tuple[CtrlSettings, list[np.ndarray]]:
     """The C settings and the arrays they point to (keep them alive until ``ctrl_create``
     has copied them). The target speed is ``speed`` capped by the grip of the model's tyres
-    (:func:`controller.grip_speed.grip_limited`), as the Python reference drives it."""
-    limits = speed_controller.accel_limits if speed_controller is not None else None
-    speed = grip_limited(speed, path, config.vehicle, limits)
+    (:func:`controller.grip_speed.target_speed`), as the Python reference drives it."""
+    speed = target_speed(speed, path, config.vehicle, speed_controller)
     arrays = [path._s, path._table, path._dir, path._seg, speed._s, speed._v]
     c = CtrlSettings(mpc=mpc_settings(config))
     c.path = PathData(*(a.ctypes.data_as(_DP) for a in arrays[:4]), path.length, path._turn,
@@ -192,8 +191,7 @@ class NativeController:
         if lib is None:
             raise RuntimeError(f"the C controller cannot be used: {unavailable_reason()}")
         declare_ctrl(lib)
-        limits = speed_controller.accel_limits if speed_controller is not None else None
-        self.speed = grip_limited(speed, path, config.vehicle, limits)
+        self.speed = target_speed(speed, path, config.vehicle, speed_controller)
         settings, _arrays = controller_settings(
             config, path, self.speed, speed_controller, schedule, s_start=float(s_start),
             supervision=supervision, measured_wheel=measured_wheel,

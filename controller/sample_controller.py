@@ -18,7 +18,7 @@ import numpy as np
 
 from controller import sample_record as sr
 from controller.config import MPCConfig
-from controller.grip_speed import grip_limited
+from controller.grip_speed import target_speed
 from controller.horizon_schedule import HorizonSchedule, ScheduledMPC, Switch
 from controller.mpc import LTVMPC
 from controller.mpc_result import MPCStep
@@ -58,8 +58,7 @@ class PythonSampleController:
         measured_wheel: bool = False,
     ) -> None:
         self.config, self.path = config, path
-        limits = speed_controller.accel_limits if speed_controller is not None else None
-        self.speed = speed = grip_limited(speed, path, config.vehicle, limits)
+        self.speed = speed = target_speed(speed, path, config.vehicle, speed_controller)
         self.mpc = LTVMPC(config) if schedule is None else ScheduledMPC(config, schedule)
         self.schedule, self.supervision = schedule, supervision
         self._command = speed_controller.command if speed_controller is not None else None

@@ -174,25 +174,30 @@ class Loop:
         if rec[sr.STOP]:
             self._stopped(rec, y, t)
             return True
-        failed = self._judge(k, t, y, rec)
+        slip = self._slip(y)
+        failed = self._judge(k, t, y, rec, slip)
         if failed is not None:
             outcome.reason = failed
             return True
-        self._record(k, t, y, rec)
+        self._record(k, t, rec, slip[0])
         return False
 
-    def _judge(self, k: int, t: float, y: np.ndarray, rec: list[float]) -> str | None:
-        """The verdict on sample ``k``: the reason the run fails here, or ``None``."""
+    def _judge(
+        self, k: int, t: float, y: np.ndarray, rec: list[float], slip: tuple[float, float]
+    ) -> str | None:
+        """The verdict on sample ``k`` (``slip``: body sideslip and rear slip angle, rad): the
+        reason the run fails here, or ``None``."""
         verdict = self.verdict
-        failed = verdict.yaw(t, rec[sr.YAW_ERROR], self._slip(y))
+        failed = verdict.yaw(t, rec[sr.YAW_ERROR], slip)
         if failed is None and self.wheel is not None and k > 0:
             failed = verdict.steering(t, self.applied, self.wheel)
         if failed is None and self.plant.has_longitudinal:
             failed = verdict.speed(t, float(y[_VX]), rec[sr.V_TARGET])
         return failed
 
-    def _record(self, k: int, t: float, y: np.ndarray, rec: list[float]) -> None:
-        """The commands of sample ``k`` recorded and sent on their way; the watch told."""
+    def _record(self, k: int, t: float, rec: list[float], sideslip: float) -> None:
+        """The commands of sample ``k`` recorded and sent on their way; the watch told of
+        them and of the body ``sideslip`` (rad)."""
         row = self.record[k]
         if self.schedule is not None and not self.warned_band and rec[sr.OUTSIDE]:
             self.warned_band = True
@@ -207,7 +212,7 @@ class Loop:
         row[ts.QP] = rec[sr.QP]
         self.outcome.statuses.append(self.ctrl.status)
         self.in_flight.append(self.command[0])
-        for warning in self.watch.update(t, rec[sr.LATERAL_ERROR], rec[sr.DELTA], _sideslip(y),
+        for warning in self.watch.update(t, rec[sr.LATERAL_ERROR], rec[sr.DELTA], sideslip,
                                          bool(rec[sr.SATURATED])):  # fmt: skip
             self._warning(warning)
 
@@ -238,7 +243,7 @@ class Loop:
     def _slip(self, y: np.ndarray) -> tuple[float, float]:
         """Body sideslip and rear slip angle (rad, the controller model's lr) of ``y``."""
         vx, vy, r = float(y[_VX]), float(y[_VY]), float(y[_R])
-        return _sideslip(y), math.atan2(self.config.vehicle.lr * r - vy, vx)
+        return math.atan2(vy, vx), math.atan2(self.config.vehicle.lr * r - vy, vx)
 
     def _fraction(self, k: int) -> float:
         """How much of the run is done: of the path (open path) or of the time (else)."""
@@ -267,11 +272,6 @@ def speed_holder(plant: MappedPlant, scenario: Scenario, T: float) -> SpeedContr
         return speed_controller(plant, scenario.plant_parameters, T, scenario.speed_control)
     except (TypeError, ValueError) as exc:
         raise ScenarioError(f"speed_control: {exc}") from None
-
-
-def _sideslip(y: np.ndarray) -> float:
-    """Body sideslip angle atan(vy / vx) (rad) of the plant's outputs ``y``."""
-    return math.atan2(float(y[_VY]), float(y[_VX]))
 
 
 def _outside(file: str, schedule: HorizonSchedule, speed_kmh: float, t: float) -> str:

@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from controller import sample_record as sr
-from controller.grip_speed import grip_limited
+from controller.grip_speed import target_speed
 from controller.native_controller import controller_settings
 from controller.reference import Reference
 from cosim.closedloop.scenario import Scenario
@@ -110,12 +110,11 @@ def _settings(scenario: Scenario, plant: MappedPlant):
     measured = "delta_wheel" in plant.extra_outputs
     _check_mapping(plant, measured)
     holder = speed_holder(plant, scenario, config.T)
+    capped = target_speed(reference.speed, reference.path, config.vehicle, holder)
     settings, arrays = controller_settings(
-        config, reference.path, reference.speed, holder, schedule, s_start=reference.start_s,
+        config, reference.path, capped, holder, schedule, s_start=reference.start_s,
         supervision=sr.NO_STOPS, measured_wheel=measured,
     )  # fmt: skip
-    limits = holder.accel_limits if holder is not None else None
-    capped = grip_limited(reference.speed, reference.path, config.vehicle, limits)
     notes = []
     if capped is not reference.speed:
         notes.append(grip_cap_note(reference.speed, capped, config.vehicle.mu))
